@@ -1,0 +1,15 @@
+#pragma once
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace knitcal::app {
+
+// Each register_* adds a subcommand whose callback stores its body; the body
+// runs after parsing, under guarded().
+void register_swatch(CLI::App& app);
+
+void set_selected(std::function<int()> body);
+int run_selected();
+
+}  // namespace knitcal::app

@@ -1,0 +1,135 @@
+#pragma once
+// An energy term family: many instances of one pure stencil function, each
+// with the full-configuration indices of its local DoFs and its parameters.
+// The assembler binds a family to a DoF layout once (free indices, Hessian
+// offsets), then evaluates it any number of times without allocation.
+#include <array>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include "sim/configuration.hpp"
+#include "sim/dof_layout.hpp"
+#include "sim/types.hpp"
+
+namespace knitcal {
+
+// Where the Hessian lives: the values of a fixed lower-triangular pattern.
+struct HessianSink {
+  double* values = nullptr;
+};
+
+class EnergyTerm {
+ public:
+  virtual ~EnergyTerm() = default;
+  virtual const std::string& name() const = 0;
+  virtual int stencil_size() const = 0;
+  virtual size_t size() const = 0;  // number of instances
+  // Free indices of instance i's local DoFs (−1 for non-free), for the pattern.
+  virtual void free_indices(size_t i, std::vector<int>& out) const = 0;
+  // Nodes touched by instance i (for block counts).
+  virtual void nodes(size_t i, std::vector<int>& out) const = 0;
+  virtual void bind(const DofLayout& layout) = 0;
+  // Offsets of instance-local pairs into the pattern's value array; called by
+  // the assembler once the pattern exists. `locate(row, col)` (row ≥ col)
+  // returns the value index.
+  virtual void bind_hessian(const std::function<int(int, int)>& locate) = 0;
+  // Adds this family's energy (returned), gradient (w.r.t. free DoFs) and
+  // Hessian. With project_psd each local Hessian is projected onto the PSD
+  // cone first (per-term projection, MODEL.md §4).
+  virtual double evaluate(const Eigen::VectorXd& config, Need need, Eigen::VectorXd* gradient,
+                          HessianSink* hessian, bool project_psd) const = 0;
+};
+
+// Projects a symmetric matrix onto the PSD cone (clamps negative eigenvalues).
+template <int N>
+Mat<N> project_psd(const Mat<N>& h) {
+  Eigen::SelfAdjointEigenSolver<Mat<N>> eig(h);
+  Vec<N> d = eig.eigenvalues();
+  if (d.minCoeff() >= 0) return h;
+  d = d.cwiseMax(0.0);
+  return eig.eigenvectors() * d.asDiagonal() * eig.eigenvectors().transpose();
+}
+
+template <int N, class Params>
+class StencilTerm final : public EnergyTerm {
+ public:
+  using Fn = LocalEnergy<N> (*)(const Vec<N>&, const Params&, Need);
+
+  StencilTerm(std::string name, Fn fn) : name_(std::move(name)), fn_(fn) {}
+
+  void add(const std::array<int, N>& full, const Params& p) {
+    full_.push_back(full);
+    params_.push_back(p);
+  }
+  const std::vector<std::array<int, N>>& stencils() const { return full_; }
+  std::vector<Params>& params() { return params_; }
+  const std::vector<Params>& params() const { return params_; }
+
+  const std::string& name() const override { return name_; }
+  int stencil_size() const override { return N; }
+  size_t size() const override { return full_.size(); }
+
+  void free_indices(size_t i, std::vector<int>& out) const override {
+    out.assign(free_[i].begin(), free_[i].end());
+  }
+  void nodes(size_t i, std::vector<int>& out) const override {
+    out.clear();
+    for (int f : full_[i]) out.push_back(node_of_index(f));
+  }
+
+  void bind(const DofLayout& layout) override {
+    free_.resize(full_.size());
+    for (size_t i = 0; i < full_.size(); ++i)
+      for (int k = 0; k < N; ++k) free_[i][k] = layout.free_index(full_[i][k]);
+    offsets_.clear();
+  }
+
+  void bind_hessian(const std::function<int(int, int)>& locate) override {
+    offsets_.assign(full_.size() * N * N, -1);
+    for (size_t i = 0; i < full_.size(); ++i)
+      for (int a = 0; a < N; ++a)
+        for (int b = 0; b < N; ++b) {
+          const int fa = free_[i][a], fb = free_[i][b];
+          // Each global lower entry is filled from exactly one local pair.
+          if (fa < 0 || fb < 0 || fa < fb) continue;
+          offsets_[(i * N + a) * N + b] = locate(fa, fb);
+        }
+  }
+
+  double evaluate(const Eigen::VectorXd& config, Need need, Eigen::VectorXd* gradient,
+                  HessianSink* hessian, bool project) const override {
+    double total = 0;
+    Vec<N> q;
+    for (size_t i = 0; i < full_.size(); ++i) {
+      for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
+      const LocalEnergy<N> e = fn_(q, params_[i], need);
+      total += e.value;
+      if (need >= Need::Gradient && gradient)
+        for (int k = 0; k < N; ++k)
+          if (free_[i][k] >= 0) (*gradient)[free_[i][k]] += e.gradient[k];
+      if (need >= Need::Hessian && hessian) {
+        const Mat<N> h = project ? project_psd<N>(e.hessian) : e.hessian;
+        const int* off = &offsets_[i * N * N];
+        for (int a = 0; a < N; ++a)
+          for (int b = 0; b < N; ++b)
+            if (off[a * N + b] >= 0) hessian->values[off[a * N + b]] += h(a, b);
+      }
+    }
+    return total;
+  }
+
+ private:
+  std::string name_;
+  Fn fn_;
+  std::vector<std::array<int, N>> full_;
+  std::vector<Params> params_;
+  std::vector<std::array<int, N>> free_;
+  std::vector<int> offsets_;
+};
+
+}  // namespace knitcal

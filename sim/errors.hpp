@@ -1,0 +1,36 @@
+#pragma once
+// Errors that name what was wrong: the file, the key or column, the value and
+// what was expected. Commands catch these, print the message and exit non-zero.
+#include <stdexcept>
+#include <string>
+
+namespace knitcal {
+
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// A bad value in a configuration file or command-line option.
+// what() reads: "<source>: key '<key>': <problem> (got <value>)".
+class ConfigError : public InputError {
+ public:
+  ConfigError(std::string source, std::string key, std::string value, std::string problem)
+      : InputError(source + ": key '" + key + "': " + problem +
+                   (value.empty() ? std::string() : " (got " + value + ")")),
+        source_(std::move(source)), key_(std::move(key)), value_(std::move(value)) {}
+  const std::string& source() const { return source_; }
+  const std::string& key() const { return key_; }
+  const std::string& value() const { return value_; }
+
+ private:
+  std::string source_, key_, value_;
+};
+
+// A numerical failure (NaN, a failed solve) that must be reported, not hidden.
+class NumericalError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace knitcal

@@ -1,0 +1,125 @@
+#include "sim/friction_model.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "sim/configuration.hpp"
+
+namespace knitcal {
+
+namespace {
+
+// Contact normal at a node: the normal of the plane best fitting the unit
+// directions of its incident segments (smallest principal direction).
+Vec3 contact_normal(const Topology& t, const Eigen::VectorXd& c, int node) {
+  Mat3 cov = Mat3::Zero();
+  const Vec3 x = node_position(c, node);
+  for (int slot = 0; slot < 2; ++slot) {
+    const int pass = t.nodes[node].pass[slot];
+    if (pass < 0) continue;
+    const auto& visits = t.passes[pass].visits;
+    const int i = t.nodes[node].visit[slot];
+    for (int j : {i - 1, i + 1}) {
+      if (j < 0 || j >= static_cast<int>(visits.size())) continue;
+      Vec3 d = node_position(c, visits[j].node) - x;
+      const double n = d.norm();
+      if (n > 0) cov += (d / n) * (d / n).transpose();
+    }
+  }
+  Eigen::SelfAdjointEigenSolver<Mat3> eig(cov);
+  return eig.eigenvectors().col(0);
+}
+
+}  // namespace
+
+std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd& config) {
+  const Topology& t = model.topology();
+  const int n = static_cast<int>(t.nodes.size());
+  // Per-node force from each family, computed on the full configuration
+  // (every position treated as free) so that clamped nodes get a value too.
+  Eigen::VectorXd force_u = Eigen::VectorXd::Zero(3 * n);
+  // Per pass-u stencil forces: evaluate the pure functions directly.
+  const Material& m = model.material;
+  const double R = model.swatch.spec.yarn_radius_m;
+  const double k_s = m.youngs_modulus_Pa * M_PI * R * R;
+  auto add = [&](int node, const Vec3& f) { force_u.segment<3>(3 * node) += f; };
+  for (const YarnPass& pass : t.passes) {
+    const auto& v = pass.visits;
+    for (size_t i = 0; i < v.size(); ++i) {
+      // Only forces of this pass on nodes where it is the u (head) pass.
+      auto on_u = [&](size_t k) { return v[k].slot == kSlotU; };
+      if (model.effects.stretch && i + 1 < v.size()) {
+        Vec<8> q;
+        q << node_position(config, v[i].node), arc_coordinate(config, v[i].node, v[i].slot),
+            node_position(config, v[i + 1].node),
+            arc_coordinate(config, v[i + 1].node, v[i + 1].slot);
+        const auto e = energies::stretch(q, {k_s}, Need::Gradient);
+        if (std::isfinite(e.value)) {
+          if (on_u(i)) add(v[i].node, -e.gradient.segment<3>(0));
+          if (on_u(i + 1)) add(v[i + 1].node, -e.gradient.segment<3>(4));
+        }
+      }
+      if (model.effects.bending && i > 0 && i + 1 < v.size() && on_u(i)) {
+        Vec<11> q;
+        q << node_position(config, v[i - 1].node),
+            arc_coordinate(config, v[i - 1].node, v[i - 1].slot), node_position(config, v[i].node),
+            node_position(config, v[i + 1].node),
+            arc_coordinate(config, v[i + 1].node, v[i + 1].slot);
+        const energies::BendingParams p{m.bending_stiffness_N_m2, model.effects.jamming,
+                                        m.jamming_angle_rad, m.jamming_factor};
+        const auto e = energies::bending(q, p, Need::Gradient);
+        add(v[i].node, -e.gradient.segment<3>(4));
+      }
+    }
+  }
+  if (model.effects.wrapping) {
+    for (size_t k = 0; k < t.stitch_contacts.size(); ++k) {
+      const StitchContact& sc = t.stitch_contacts[k];
+      energies::WrappingParams p;
+      p.k_w = m.wrapping_stiffness_N;
+      p.rest_length = 0.5 * (model.swatch.contact_rest_length_u[k] + model.swatch.contact_rest_length_v[k]);
+      p.rest_angle = (sc.stitch == Stitch::Knit ? 1.0 : -1.0) * m.wrapping_rest_angle_rad;
+      const std::pair<int, int> pairs[2] = {{sc.x4, sc.x3}, {sc.x2, sc.x5}};
+      for (const auto& [a, b] : pairs) {
+        if (a < 0 || b < 0) continue;
+        Vec<12> q;
+        q << node_position(config, sc.q0), node_position(config, sc.q1),
+            node_position(config, a), node_position(config, b);
+        const auto e = energies::wrapping(q, p, Need::Gradient);
+        add(sc.q0, -e.gradient.segment<3>(0));
+        add(sc.q1, -e.gradient.segment<3>(3));
+      }
+    }
+  }
+  std::vector<double> N(n, 0.0);
+  for (int node = 0; node < n; ++node) {
+    if (!t.nodes[node].two_pass()) continue;
+    const Vec3 normal = contact_normal(t, config, node);
+    N[node] = std::abs(force_u.segment<3>(3 * node).dot(normal));
+  }
+  return N;
+}
+
+AnchorUpdate project_anchors(Model& model, const Eigen::VectorXd& config,
+                             const std::vector<double>& normal_force) {
+  AnchorUpdate u;
+  if (!model.friction) return u;
+  const double mu = model.material.friction_coefficient;
+  auto& params = model.friction->params();
+  const auto& stencils = model.friction->stencils();
+  for (size_t i = 0; i < params.size(); ++i) {
+    const int idx = stencils[i][0];
+    const double s = config[idx];
+    const double limit = mu * normal_force[node_of_index(idx)];
+    const double force = params[i].k_f * (s - params[i].anchor);
+    if (std::abs(force) <= limit) continue;
+    const double new_anchor = s - std::copysign(limit / params[i].k_f, force);
+    u.max_change = std::max(u.max_change, std::abs(new_anchor - params[i].anchor));
+    params[i].anchor = new_anchor;
+    ++u.moved;
+  }
+  return u;
+}
+
+}  // namespace knitcal

@@ -1,0 +1,141 @@
+#include "sim/newton.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace knitcal {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+}  // namespace
+
+std::string NewtonOptions::validate() const {
+  std::ostringstream o;
+  if (max_iterations < 1) o << "max_iterations: must be ≥ 1 (got " << max_iterations << ")";
+  else if (!(tolerance > 0)) o << "tolerance: must be > 0 (got " << tolerance << ")";
+  else if (!(force_scale > 0) || !std::isfinite(force_scale))
+    o << "force_scale: must be positive and finite (got " << force_scale << ")";
+  else if (max_backtracks < 1) o << "max_backtracks: must be ≥ 1 (got " << max_backtracks << ")";
+  else return linear.validate();
+  return o.str();
+}
+
+NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const NewtonOptions& opt,
+                             LinearSolver& solver) {
+  NewtonResult r;
+  Eigen::VectorXd g, dq, trial;
+  const Eigen::SparseMatrix<double>* H = nullptr;
+  Eigen::SparseMatrix<double> regularised;
+
+  auto t0 = Clock::now();
+  double phi = objective.eval(q, Need::Hessian, &g, &H);
+  r.assembly_s += seconds_since(t0);
+  if (!std::isfinite(phi) || !g.allFinite()) {
+    r.message = "objective or gradient is not finite at the start point";
+    r.objective = phi;
+    return r;
+  }
+
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    r.residual = g.size() ? g.cwiseAbs().maxCoeff() / opt.force_scale : 0.0;
+    r.objective = phi;
+    if (r.residual <= opt.tolerance && !(opt.single_step && it == 0)) {
+      r.converged = true;
+      return r;
+    }
+    if (opt.single_step && it == 1) {
+      r.converged = true;  // the linearised scheme takes one step by design
+      r.message = "single linearised step";
+      return r;
+    }
+    ++r.iterations;
+
+    // Solve H dq = −g; a PSD-projected Hessian can still be singular (free
+    // rigid modes in statics), so regularise by a growing diagonal shift.
+    t0 = Clock::now();
+    bool solved = solver.factorize(*H) && solver.solve(-g, dq);
+    double shift = 0;
+    const double diag_scale = [&] {
+      double m = 0;
+      for (int k = 0; k < H->outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator e(*H, k); e; ++e)
+          if (e.row() == e.col()) m = std::max(m, std::abs(e.value()));
+      return m > 0 ? m : 1.0;
+    }();
+    while (!solved || dq.dot(g) >= 0) {
+      shift = shift == 0 ? 1e-10 * diag_scale : shift * 100;
+      if (shift > 1e2 * diag_scale) break;
+      ++r.regularisations;
+      regularised = *H;
+      for (int k = 0; k < regularised.outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator e(regularised, k); e; ++e)
+          if (e.row() == e.col()) e.valueRef() += shift;
+      solved = solver.factorize(regularised) && solver.solve(-g, dq);
+    }
+    r.solve_s += seconds_since(t0);
+    if (!solved || !dq.allFinite()) {
+      r.message = "linear solve failed (matrix not positive definite even after regularisation)";
+      return r;
+    }
+    const double slope = dq.dot(g);
+    if (slope >= 0) {
+      r.message = "no descent direction";
+      return r;
+    }
+
+    // Backtracking line search on Φ.
+    double alpha = 1.0, phi_trial = std::numeric_limits<double>::infinity();
+    bool accepted = false;
+    t0 = Clock::now();
+    for (int ls = 0; ls < opt.max_backtracks; ++ls) {
+      trial = q + alpha * dq;
+      phi_trial = objective.eval(trial, Need::Value, nullptr, nullptr);
+      if (std::isfinite(phi_trial) && phi_trial <= phi + opt.armijo * alpha * slope) {
+        accepted = true;
+        break;
+      }
+      // Round-off floor: near the minimum Φ cannot resolve the decrease.
+      if (std::isfinite(phi_trial) &&
+          std::abs(phi_trial - phi) <= 1e-14 * std::max(1.0, std::abs(phi))) {
+        accepted = true;
+        break;
+      }
+      alpha *= 0.5;
+      ++r.line_search_steps;
+    }
+    r.assembly_s += seconds_since(t0);
+    if (!accepted) {
+      r.message = "line search failed to decrease the objective";
+      return r;
+    }
+    q = trial;
+    t0 = Clock::now();
+    phi = objective.eval(q, Need::Hessian, &g, &H);
+    r.assembly_s += seconds_since(t0);
+    if (!std::isfinite(phi) || !g.allFinite()) {
+      r.message = "objective or gradient became non-finite";
+      return r;
+    }
+  }
+  r.residual = g.size() ? g.cwiseAbs().maxCoeff() / opt.force_scale : 0.0;
+  r.objective = phi;
+  if (opt.single_step) {
+    r.converged = true;
+    return r;
+  }
+  r.converged = r.residual <= opt.tolerance;
+  if (!r.converged) {
+    std::ostringstream o;
+    o << "no convergence in " << opt.max_iterations << " iterations (residual " << r.residual
+      << ")";
+    r.message = o.str();
+  }
+  return r;
+}
+
+}  // namespace knitcal

@@ -1,0 +1,283 @@
+#include "sim/simulator.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "sim/configuration.hpp"
+#include "sim/errors.hpp"
+#include "sim/friction_model.hpp"
+
+namespace knitcal {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+bool is_elastic_family(const std::string& name) { return name != "gravity" && name != "friction"; }
+
+// Φ for statics: V over the free DoFs, prescribed entries fixed in `base`.
+class StaticObjective final : public Objective {
+ public:
+  StaticObjective(Assembler& a, const DofLayout& layout, Eigen::VectorXd& base, bool project)
+      : a_(a), layout_(layout), base_(base), project_(project) {}
+  double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* g,
+              const Eigen::SparseMatrix<double>** H) override {
+    layout_.scatter(q, base_);
+    const double e = a_.assemble(base_, need, g, project_).energy;
+    if (H) *H = &a_.hessian();
+    return e;
+  }
+
+ private:
+  Assembler& a_;
+  const DofLayout& layout_;
+  Eigen::VectorXd& base_;
+  bool project_;
+};
+
+// Φ for a backward Euler step (simulator.hpp).
+class IncrementalPotential final : public Objective {
+ public:
+  IncrementalPotential(Assembler& a, const DofLayout& layout, Eigen::VectorXd& base,
+                       bool project, const Eigen::SparseMatrix<double>& inertia_lower,
+                       const Eigen::SparseMatrix<double>& mass_lower,
+                       const Eigen::SparseMatrix<double>& damping_lower, Eigen::VectorXd q_pred,
+                       Eigen::VectorXd q_start, double h)
+      : a_(a), layout_(layout), base_(base), project_(project), A_(inertia_lower),
+        M_(mass_lower), D_(damping_lower), q_pred_(std::move(q_pred)),
+        q_start_(std::move(q_start)), h_(h) {}
+
+  double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* g,
+              const Eigen::SparseMatrix<double>** H) override {
+    layout_.scatter(q, base_);
+    double e = a_.assemble(base_, need, g, project_).energy;
+    if (!std::isfinite(e)) return e;
+    const Eigen::VectorXd dp = q - q_pred_, dn = q - q_start_;
+    const Eigen::VectorXd Mdp = M_.selfadjointView<Eigen::Lower>() * dp;
+    const Eigen::VectorXd Ddn = D_.selfadjointView<Eigen::Lower>() * dn;
+    e += dp.dot(Mdp) / (2 * h_ * h_) + dn.dot(Ddn) / (2 * h_);
+    if (need >= Need::Gradient && g) *g += Mdp / (h_ * h_) + Ddn / h_;
+    if (need >= Need::Hessian && H) {
+      total_ = a_.hessian();
+      const int nnz = static_cast<int>(total_.nonZeros());
+      double* v = total_.valuePtr();
+      const double* w = A_.valuePtr();
+      for (int k = 0; k < nnz; ++k) v[k] += w[k];
+      *H = &total_;
+    }
+    return e;
+  }
+
+ private:
+  Assembler& a_;
+  const DofLayout& layout_;
+  Eigen::VectorXd& base_;
+  bool project_;
+  const Eigen::SparseMatrix<double>& A_;
+  const Eigen::SparseMatrix<double>& M_;
+  const Eigen::SparseMatrix<double>& D_;
+  Eigen::VectorXd q_pred_, q_start_;
+  double h_;
+  Eigen::SparseMatrix<double> total_;
+};
+
+}  // namespace
+
+std::string SimulatorOptions::validate() const {
+  std::ostringstream o;
+  if (!(time_step > 0) || !std::isfinite(time_step)) o << "time_step: must be positive (got " << time_step << ")";
+  else if (max_halvings < 0) o << "max_halvings: must be ≥ 0 (got " << max_halvings << ")";
+  else if (anchor_iterations < 1) o << "anchor_iterations: must be ≥ 1 (got " << anchor_iterations << ")";
+  else return newton.validate();
+  return o.str();
+}
+
+double characteristic_force(const Model& m) {
+  const double W = m.swatch.spec.loop_width_m;
+  double f = m.material.bending_stiffness_N_m2 / W;
+  if (m.effects.wrapping) f = std::max(f, m.material.wrapping_stiffness_N);
+  if (m.effects.gravity)
+    f = std::max(f, m.material.linear_density_kg_per_m * 10 * W * m.material.gravity_m_per_s2.norm());
+  return f;
+}
+
+Simulator::Simulator(Model& model, SimulatorOptions options)
+    : config(model.swatch.config),
+      velocity(Eigen::VectorXd::Zero(model.swatch.config.size())),
+      model_(model),
+      options_(options),
+      assembler_(model),
+      solver_(options.newton.linear),
+      h_current_(options.time_step) {
+  if (const std::string why = options_.validate(); !why.empty())
+    throw ConfigError("simulator", why.substr(0, why.find(':')), "", why);
+}
+
+void Simulator::layout_changed() {
+  assembler_.rebuild();
+  solver_.reset();
+}
+
+EnergyBreakdown Simulator::energy() {
+  EnergyBreakdown b;
+  const AssemblyResult r = assembler_.assemble(config, Need::Value, nullptr);
+  b.terms = r.term_energy;
+  for (const auto& [name, e] : r.term_energy) {
+    if (name == "gravity") b.gravity += e;
+    else if (name == "friction") b.friction += e;
+    else b.elastic += e;
+  }
+  if (model_.effects.inertia) {
+    const Eigen::VectorXd v = model_.layout.gather(velocity);
+    const auto& M = assembler_.assemble_mass(config);
+    b.kinetic = 0.5 * v.dot(M.selfadjointView<Eigen::Lower>() * v);
+  }
+  return b;
+}
+
+bool Simulator::try_step(double h, StepStats& stats) {
+  const DofLayout& layout = model_.layout;
+  const Eigen::VectorXd q_n = layout.gather(config);
+  const Eigen::VectorXd v_n = layout.gather(velocity);
+  const Eigen::VectorXd config_start = config;
+
+  // Matrices at the start of the step.
+  const Eigen::SparseMatrix<double> M = assembler_.assemble_mass(config);
+  Eigen::SparseMatrix<double> D = M;
+  const double alpha = model_.effects.damping ? model_.material.rayleigh_alpha_per_s : 0.0;
+  const double beta = model_.effects.damping ? model_.material.rayleigh_beta_s : 0.0;
+  {
+    double* d = D.valuePtr();
+    const double* m = M.valuePtr();
+    for (Eigen::Index k = 0; k < D.nonZeros(); ++k) d[k] = alpha * m[k];
+    if (beta > 0) {
+      assembler_.assemble(config, Need::Hessian, nullptr, true, is_elastic_family);
+      const double* kk = assembler_.hessian().valuePtr();
+      for (Eigen::Index k = 0; k < D.nonZeros(); ++k) d[k] += beta * kk[k];
+    }
+  }
+  Eigen::SparseMatrix<double> A = M;
+  {
+    double* a = A.valuePtr();
+    const double* m = M.valuePtr();
+    const double* d = D.valuePtr();
+    for (Eigen::Index k = 0; k < A.nonZeros(); ++k) a[k] = m[k] / (h * h) + d[k] / h;
+  }
+  const std::vector<double> normal =
+      model_.friction ? normal_compression(model_, config) : std::vector<double>();
+
+  // Prescribed entries move with their velocity.
+  for (int i = 0; i < layout.full_size(); ++i)
+    if (layout.kind(i) == DofKind::Prescribed) config[i] += h * velocity[i];
+
+  std::vector<double> anchors_before;
+  if (model_.friction)
+    for (const auto& p : model_.friction->params()) anchors_before.push_back(p.anchor);
+
+  Eigen::VectorXd q = q_n + h * v_n;  // predictor start
+  const Eigen::VectorXd q_pred = q_n + h * v_n;
+  NewtonOptions nopt = options_.newton;
+  for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
+    IncrementalPotential phi(assembler_, layout, config, nopt.project_psd, A, M, D, q_pred, q_n, h);
+    const NewtonResult r = newton_minimize(phi, q, nopt, solver_);
+    stats.newton_iterations += r.iterations;
+    stats.line_search_steps += r.line_search_steps;
+    stats.residual = r.residual;
+    stats.assembly_s += r.assembly_s;
+    stats.solve_s += r.solve_s;
+    if (!r.converged) {
+      config = config_start;
+      if (model_.friction) {
+        auto& ps = model_.friction->params();
+        for (size_t i = 0; i < ps.size(); ++i) ps[i].anchor = anchors_before[i];
+      }
+      return false;
+    }
+    layout.scatter(q, config);
+    if (!model_.friction) break;
+    const AnchorUpdate u = project_anchors(model_, config, normal);
+    stats.anchors_moved += u.moved;
+    if (u.max_change <= options_.anchor_tolerance) break;
+  }
+  const Eigen::VectorXd v_new = (q - q_n) / h;
+  layout.scatter(v_new, velocity);
+  time += h;
+  stats.h = h;
+  stats.time = time;
+  stats.converged = true;
+  return true;
+}
+
+StepStats Simulator::step() {
+  const auto t0 = Clock::now();
+  StepStats stats;
+  double h = std::min(h_current_, options_.time_step);
+  for (int halving = 0;; ++halving) {
+    if (try_step(h, stats)) break;
+    if (halving >= options_.max_halvings) {
+      std::ostringstream o;
+      o << "time step failed at t = " << time << " s even at h = " << h
+        << " s after " << halving << " halvings (residual " << stats.residual << ")";
+      throw NumericalError(o.str());
+    }
+    h *= 0.5;
+    ++stats.retries;
+    successes_at_current_ = 0;
+  }
+  // Grow back towards the nominal step after a few successes.
+  h_current_ = h;
+  if (++successes_at_current_ >= 2 && h_current_ < options_.time_step) {
+    h_current_ = std::min(options_.time_step, 2 * h_current_);
+    successes_at_current_ = 0;
+  }
+  stats.wall_s = seconds_since(t0);
+  return stats;
+}
+
+std::vector<StepStats> Simulator::advance(double duration) {
+  std::vector<StepStats> out;
+  const double end = time + duration;
+  while (time < end - 1e-12 * std::max(1.0, std::abs(end))) {
+    const double saved = options_.time_step;
+    options_.time_step = std::min(saved, end - time);
+    out.push_back(step());
+    options_.time_step = saved;
+  }
+  return out;
+}
+
+StepStats Simulator::solve_static() {
+  const auto t0 = Clock::now();
+  StepStats stats;
+  const DofLayout& layout = model_.layout;
+  Eigen::VectorXd q = layout.gather(config);
+  const std::vector<double> normal =
+      model_.friction ? normal_compression(model_, config) : std::vector<double>();
+  for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
+    StaticObjective phi(assembler_, layout, config, options_.newton.project_psd);
+    const NewtonResult r = newton_minimize(phi, q, options_.newton, solver_);
+    stats.newton_iterations += r.iterations;
+    stats.line_search_steps += r.line_search_steps;
+    stats.residual = r.residual;
+    stats.assembly_s += r.assembly_s;
+    stats.solve_s += r.solve_s;
+    stats.converged = r.converged;
+    layout.scatter(q, config);
+    if (!r.converged) {
+      stats.wall_s = seconds_since(t0);
+      return stats;
+    }
+    if (!model_.friction) break;
+    const AnchorUpdate u = project_anchors(model_, config, normal);
+    stats.anchors_moved += u.moved;
+    if (u.max_change <= options_.anchor_tolerance) break;
+  }
+  stats.wall_s = seconds_since(t0);
+  return stats;
+}
+
+}  // namespace knitcal

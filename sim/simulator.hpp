@@ -1,0 +1,100 @@
+#pragma once
+// Implicit dynamics and statics on a model (MODEL.md §4).
+//
+// Dynamics: backward Euler as minimisation of the incremental potential
+//   Φ(q) = ‖q − q_n − h v_n‖²_M / (2h²) + (q − q_n)ᵀ D (q − q_n) / (2h) + V(q),
+// with the mass matrix M evaluated at the start of the step (the
+// velocity-quadratic inertial terms are dropped) and Rayleigh damping
+// D = αM + βK, K the PSD-projected elastic Hessian at the start of the step.
+// A step whose Newton solve fails is retried at h/2 (recursively), and the
+// step size grows back after successes.
+// Statics: minimise V(q) with the prescribed DoFs held at their values.
+// Friction anchors are held during a solve and projected after it, with the
+// normal compression lagged to the start of the step; optionally the
+// projection is iterated to consistency within a step.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "sim/assembler.hpp"
+#include "sim/linear_solver.hpp"
+#include "sim/model.hpp"
+#include "sim/newton.hpp"
+
+namespace knitcal {
+
+struct SimulatorOptions {
+  NewtonOptions newton;
+  double time_step = 1e-3;   // s, nominal
+  int max_halvings = 8;      // retries at h/2, h/4, ...
+  int anchor_iterations = 1; // friction projections per step (>1: iterate to consistency)
+  double anchor_tolerance = 1e-9;  // m, stop iterating anchors below this change
+  std::string validate() const;
+};
+
+struct StepStats {
+  double time = 0;       // s, at the end of the step
+  double h = 0;          // s, the step actually taken
+  int newton_iterations = 0;
+  int line_search_steps = 0;
+  int retries = 0;       // halvings needed before this step succeeded
+  double residual = 0;
+  double wall_s = 0, assembly_s = 0, solve_s = 0;
+  int anchors_moved = 0;
+  bool converged = false;
+};
+
+struct EnergyBreakdown {
+  std::vector<std::pair<std::string, double>> terms;  // per energy family
+  double elastic = 0, gravity = 0, friction = 0, kinetic = 0;
+  double total() const { return elastic + gravity + kinetic; }
+};
+
+class Simulator {
+ public:
+  Simulator(Model& model, SimulatorOptions options);
+
+  Model& model() { return model_; }
+  Assembler& assembler() { return assembler_; }
+  const SimulatorOptions& options() const { return options_; }
+  SimulatorOptions& options() { return options_; }
+
+  // Full configuration (positions and arc coordinates of every node) and the
+  // velocity of every entry (prescribed entries: the velocity the scene sets).
+  Eigen::VectorXd config;
+  Eigen::VectorXd velocity;
+  double time = 0;
+
+  // Call after prescribing or releasing DoFs in model().layout.
+  void layout_changed();
+
+  // One dynamic step of (at most) the nominal size, with retries. Prescribed
+  // entries move by velocity·h during the step. Throws NumericalError when
+  // even the smallest step fails.
+  StepStats step();
+  // Advances by `duration` in nominal steps; returns one record per step taken.
+  std::vector<StepStats> advance(double duration);
+
+  // Static equilibrium with the prescribed entries at their values in config.
+  // Anchors are projected afterwards (iterated if anchor_iterations > 1).
+  StepStats solve_static();
+
+  EnergyBreakdown energy();
+
+ private:
+  bool try_step(double h, StepStats& stats);
+  Model& model_;
+  SimulatorOptions options_;
+  Assembler assembler_;
+  LinearSolver solver_;
+  double h_current_;
+  int successes_at_current_ = 0;
+};
+
+// A characteristic force of the model (N): the larger of one loop's bending
+// force k_b/W, the wrapping stiffness k_w and a loop's weight, used to scale
+// the Newton residual.
+double characteristic_force(const Model& model);
+
+}  // namespace knitcal

@@ -1,0 +1,18 @@
+# One test executable per *_test.cpp; tests mirror the source tree.
+include(GoogleTest)
+file(GLOB_RECURSE KNITCAL_TEST_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${KNITCAL_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE knitcal::sim GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    KNITCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    KNITCAL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endforeach()
+
+add_test(NAME apps.swatch_command
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/swatch_command_test.sh $<TARGET_FILE:knitcal>
+          ${PROJECT_SOURCE_DIR}/data)

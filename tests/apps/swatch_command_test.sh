@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# End-to-end checks of `knitcal swatch`: output file, JSON summary, bad input.
+set -u
+KNITCAL=$1
+DATA=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; else echo "ok: $1"; fi; }
+
+"$KNITCAL" swatch --pattern garter --courses 6 --wales 5 --preset sweater --json -o "$tmp/s.h5" >"$tmp/out.json"
+check "exit 0 and file written" "[ -s '$tmp/s.h5' ] && [ ! -e '$tmp/s.h5.tmp' ]"
+check "json has the keys" "grep -q '\"loops\": 30' '$tmp/out.json' && grep -q '\"nodes\": 120' '$tmp/out.json' && grep -q '\"dofs\": ' '$tmp/out.json' && grep -q '\"segments\": ' '$tmp/out.json' && grep -q '\"stitch_contacts\": 50' '$tmp/out.json' && grep -q '\"hessian_nonzero_blocks\": ' '$tmp/out.json' && grep -q '\"max_blocks_per_row\": ' '$tmp/out.json'"
+check "dofs = 20N - 8W - 2C" "grep -q '\"dofs\": 548' '$tmp/out.json'"
+if command -v h5ls >/dev/null; then
+  check "groups present" "h5ls '$tmp/s.h5' | grep -q topology && h5ls '$tmp/s.h5' | grep -q state && h5ls '$tmp/s.h5' | grep -q parameters && h5ls '$tmp/s.h5' | grep -q effects"
+  check "units attribute" "h5dump -a /state/x/units '$tmp/s.h5' | grep -q '\"m\"'"
+fi
+
+"$KNITCAL" swatch --pattern twill --preset sweater -o "$tmp/bad.h5" 2>"$tmp/err"; rc=$?
+check "unknown pattern exits non-zero" "[ $rc -ne 0 ]"
+check "unknown pattern names the value" "grep -q twill '$tmp/err'"
+check "no partial output" "[ ! -e '$tmp/bad.h5' ] && [ ! -e '$tmp/bad.h5.tmp' ]"
+
+"$KNITCAL" swatch --material "$tmp/missing.toml" -o "$tmp/bad.h5" 2>"$tmp/err"; rc=$?
+check "missing material file exits non-zero and names it" "[ $rc -ne 0 ] && grep -q missing.toml '$tmp/err'"
+
+printf '[material]\npreset = "sweater"\nyoungs_modulus_Pa = -3\n' >"$tmp/neg.toml"
+"$KNITCAL" swatch --material "$tmp/neg.toml" -o "$tmp/bad.h5" 2>"$tmp/err"; rc=$?
+check "negative modulus names key and value" "[ $rc -ne 0 ] && grep -q youngs_modulus_Pa '$tmp/err' && grep -q -- '-3' '$tmp/err'"
+
+"$KNITCAL" swatch --courses 1 -o "$tmp/bad.h5" 2>"$tmp/err"; rc=$?
+check "too few courses" "[ $rc -ne 0 ] && grep -q courses '$tmp/err' && [ ! -e '$tmp/bad.h5' ]"
+
+"$KNITCAL" swatch --preset sweater -o "$tmp/no/such/dir/s.h5" 2>"$tmp/err"; rc=$?
+check "unwritable output folder" "[ $rc -ne 0 ] && grep -q 'no/such/dir' '$tmp/err'"
+
+"$KNITCAL" swatch --swatch "$DATA/swatches/default.toml" --json >"$tmp/out2.json"; rc=$?
+check "bundled swatch file" "[ $rc -eq 0 ] && grep -q '\"loops\": 400' '$tmp/out2.json'"
+
+exit $fail
