@@ -74,22 +74,17 @@ std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd
     }
   }
   if (model.effects.wrapping) {
-    for (size_t k = 0; k < t.stitch_contacts.size(); ++k) {
-      const StitchContact& sc = t.stitch_contacts[k];
+    for (const WrappingPair& w : wrapping_pairs(model.swatch)) {
       energies::WrappingParams p;
       p.k_w = m.wrapping_stiffness_N;
-      p.rest_length = 0.5 * (model.swatch.contact_rest_length_u[k] + model.swatch.contact_rest_length_v[k]);
-      p.rest_angle = (sc.stitch == Stitch::Knit ? 1.0 : -1.0) * m.wrapping_rest_angle_rad;
-      const std::pair<int, int> pairs[2] = {{sc.x4, sc.x3}, {sc.x2, sc.x5}};
-      for (const auto& [a, b] : pairs) {
-        if (a < 0 || b < 0) continue;
-        Vec<12> q;
-        q << node_position(config, sc.q0), node_position(config, sc.q1),
-            node_position(config, a), node_position(config, b);
-        const auto e = energies::wrapping(q, p, Need::Gradient);
-        add(sc.q0, -e.gradient.segment<3>(0));
-        add(sc.q1, -e.gradient.segment<3>(3));
-      }
+      p.rest_length = w.rest_length;
+      p.rest_angle = w.sign * m.wrapping_rest_angle_rad;
+      Vec<12> q;
+      q << node_position(config, w.q0), node_position(config, w.q1),
+          node_position(config, w.arm_u), node_position(config, w.arm_v);
+      const auto e = energies::wrapping(q, p, Need::Gradient);
+      add(w.q0, -e.gradient.segment<3>(0));
+      add(w.q1, -e.gradient.segment<3>(3));
     }
   }
   std::vector<double> N(n, 0.0);

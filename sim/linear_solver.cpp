@@ -37,6 +37,12 @@ struct LinearSolver::Impl {
   Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower> cholesky;
   Eigen::ConjugateGradient<Matrix, Eigen::Lower, Eigen::DiagonalPreconditioner<double>> pcg;
   bool analysed = false;
+  Impl() {
+    // Not-positive-definite is an expected outcome (the caller regularises):
+    // keep CHOLMOD from printing it.
+    cholesky.cholmod().print = 0;
+    cholesky.cholmod().error_handler = nullptr;
+  }
   Eigen::Index rows = -1, nnz = -1;
 };
 

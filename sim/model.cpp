@@ -56,21 +56,15 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
   }
   if (fx.wrapping) {
     auto term = std::make_unique<WrappingTerm>("wrapping", &energies::wrapping);
-    for (size_t k = 0; k < t.stitch_contacts.size(); ++k) {
-      const StitchContact& sc = t.stitch_contacts[k];
+    for (const WrappingPair& w : wrapping_pairs(m.swatch)) {
       energies::WrappingParams p;
       p.k_w = mat.wrapping_stiffness_N;
-      p.rest_length = 0.5 * (m.swatch.contact_rest_length_u[k] + m.swatch.contact_rest_length_v[k]);
-      // The sign of the rest angle is the stitch's orientation (knit +, purl −).
-      p.rest_angle = (sc.stitch == Stitch::Knit ? 1.0 : -1.0) * mat.wrapping_rest_angle_rad;
-      const std::pair<int, int> pairs[2] = {{sc.x4, sc.x3}, {sc.x2, sc.x5}};
-      for (const auto& [at_q0, at_q1] : pairs) {
-        if (at_q0 < 0 || at_q1 < 0) continue;
-        const int i0 = x_index(sc.q0), i1 = x_index(sc.q1), i4 = x_index(at_q0),
-                  i3 = x_index(at_q1);
-        term->add({i0, i0 + 1, i0 + 2, i1, i1 + 1, i1 + 2, i4, i4 + 1, i4 + 2, i3, i3 + 1, i3 + 2},
-                  p);
-      }
+      p.rest_length = w.rest_length;
+      p.rest_angle = w.sign * mat.wrapping_rest_angle_rad;
+      const int i0 = x_index(w.q0), i1 = x_index(w.q1), i4 = x_index(w.arm_u),
+                i3 = x_index(w.arm_v);
+      term->add({i0, i0 + 1, i0 + 2, i1, i1 + 1, i1 + 2, i4, i4 + 1, i4 + 2, i3, i3 + 1, i3 + 2},
+                p);
     }
     m.terms.push_back(std::move(term));
   }

@@ -1,6 +1,7 @@
 #include "sim/newton.hpp"
 
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -32,6 +33,8 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
   const Eigen::SparseMatrix<double>* H = nullptr;
   Eigen::SparseMatrix<double> regularised;
 
+  bool projected = opt.projection != Projection::Never;
+  objective.set_projection(projected);
   auto t0 = Clock::now();
   double phi = objective.eval(q, Need::Hessian, &g, &H);
   r.assembly_s += seconds_since(t0);
@@ -55,27 +58,48 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     }
     ++r.iterations;
 
-    // Solve H dq = −g; a PSD-projected Hessian can still be singular (free
-    // rigid modes in statics), so regularise by a growing diagonal shift.
+    // Adaptive projection: near equilibrium try the exact Hessian.
+    if (opt.projection == Projection::Adaptive && projected && r.residual <= opt.exact_below) {
+      projected = false;
+      objective.set_projection(false);
+      t0 = Clock::now();
+      objective.eval(q, Need::Hessian, &g, &H);
+      r.assembly_s += seconds_since(t0);
+    }
+    // Solve H dq = −g. Even a PSD-projected Hessian can be singular (free
+    // rigid modes in statics), so regularise by a growing diagonal shift; an
+    // exact Hessian gets only small shifts before falling back to projection.
     t0 = Clock::now();
-    bool solved = solver.factorize(*H) && solver.solve(-g, dq);
     double shift = 0;
-    const double diag_scale = [&] {
-      double m = 0;
+    auto solve_shifted = [&](double max_relative_shift) {
+      double diag_scale = 0;
       for (int k = 0; k < H->outerSize(); ++k)
         for (Eigen::SparseMatrix<double>::InnerIterator e(*H, k); e; ++e)
-          if (e.row() == e.col()) m = std::max(m, std::abs(e.value()));
-      return m > 0 ? m : 1.0;
-    }();
-    while (!solved || dq.dot(g) >= 0) {
-      shift = shift == 0 ? 1e-10 * diag_scale : shift * 100;
-      if (shift > 1e2 * diag_scale) break;
-      ++r.regularisations;
-      regularised = *H;
-      for (int k = 0; k < regularised.outerSize(); ++k)
-        for (Eigen::SparseMatrix<double>::InnerIterator e(regularised, k); e; ++e)
-          if (e.row() == e.col()) e.valueRef() += shift;
-      solved = solver.factorize(regularised) && solver.solve(-g, dq);
+          if (e.row() == e.col()) diag_scale = std::max(diag_scale, std::abs(e.value()));
+      if (diag_scale == 0) diag_scale = 1.0;
+      shift = 0;
+      bool ok = solver.factorize(*H) && solver.solve(-g, dq) && dq.dot(g) < 0;
+      while (!ok) {
+        shift = shift == 0 ? 1e-10 * diag_scale : shift * 100;
+        if (shift > max_relative_shift * diag_scale) return false;
+        ++r.regularisations;
+        regularised = *H;
+        for (int k = 0; k < regularised.outerSize(); ++k)
+          for (Eigen::SparseMatrix<double>::InnerIterator e(regularised, k); e; ++e)
+            if (e.row() == e.col()) e.valueRef() += shift;
+        ok = solver.factorize(regularised) && solver.solve(-g, dq) && dq.dot(g) < 0;
+      }
+      return true;
+    };
+    bool solved = solve_shifted(projected ? 1e2 : 1e-6);
+    if (!solved && !projected && opt.projection == Projection::Adaptive) {
+      // The exact Hessian is indefinite here: go back to the projected one.
+      projected = true;
+      objective.set_projection(true);
+      const auto t1 = Clock::now();
+      objective.eval(q, Need::Hessian, &g, &H);
+      r.assembly_s += seconds_since(t1);
+      solved = solve_shifted(1e2);
     }
     r.solve_s += seconds_since(t0);
     if (!solved || !dq.allFinite()) {
@@ -113,6 +137,9 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
       r.message = "line search failed to decrease the objective";
       return r;
     }
+    if (opt.verbose)
+      std::fprintf(stderr, "newton %3d: residual %.3e objective %.9e step %.3e (alpha %.3g, shift %.1e)\n",
+                   it, r.residual, phi, alpha * dq.cwiseAbs().maxCoeff(), alpha, shift);
     q = trial;
     t0 = Clock::now();
     phi = objective.eval(q, Need::Hessian, &g, &H);

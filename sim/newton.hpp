@@ -20,19 +20,29 @@ class Objective {
   virtual ~Objective() = default;
   virtual double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* gradient,
                       const Eigen::SparseMatrix<double>** hessian) = 0;
+  // Whether Hessians are PSD-projected per term.
+  virtual void set_projection(bool project) = 0;
 };
+
+// How Newton uses per-term PSD projection: always; never; or adaptive —
+// projected far from equilibrium (robust descent), the exact Hessian once the
+// residual is below `exact_below` (quadratic convergence), falling back to the
+// projected one whenever the exact one is not positive definite.
+enum class Projection { Always, Never, Adaptive };
 
 struct NewtonOptions {
   int max_iterations = 50;
   double tolerance = 1e-6;   // on ‖∇Φ‖∞ / force_scale
   double force_scale = 1.0;  // N
-  bool project_psd = true;
+  Projection projection = Projection::Adaptive;
+  double exact_below = 1e-2;  // residual (force-scaled) where Adaptive switches
   int max_backtracks = 40;
   double armijo = 1e-4;
   // The paper's cheap scheme: one linearised step (no line search unless the
   // full step increases Φ), whatever the residual.
   bool single_step = false;
   LinearSolverOptions linear;
+  bool verbose = false;  // one line per iteration on stderr
 
   std::string validate() const;
 };

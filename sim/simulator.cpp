@@ -31,6 +31,7 @@ class StaticObjective final : public Objective {
     if (H) *H = &a_.hessian();
     return e;
   }
+  void set_projection(bool project) override { project_ = project; }
 
  private:
   Assembler& a_;
@@ -71,6 +72,7 @@ class IncrementalPotential final : public Objective {
     }
     return e;
   }
+  void set_projection(bool project) override { project_ = project; }
 
  private:
   Assembler& a_;
@@ -182,7 +184,7 @@ bool Simulator::try_step(double h, StepStats& stats) {
   const Eigen::VectorXd q_pred = q_n + h * v_n;
   NewtonOptions nopt = options_.newton;
   for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
-    IncrementalPotential phi(assembler_, layout, config, nopt.project_psd, A, M, D, q_pred, q_n, h);
+    IncrementalPotential phi(assembler_, layout, config, true, A, M, D, q_pred, q_n, h);
     const NewtonResult r = newton_minimize(phi, q, nopt, solver_);
     stats.newton_iterations += r.iterations;
     stats.line_search_steps += r.line_search_steps;
@@ -258,7 +260,7 @@ StepStats Simulator::solve_static() {
   const std::vector<double> normal =
       model_.friction ? normal_compression(model_, config) : std::vector<double>();
   for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
-    StaticObjective phi(assembler_, layout, config, options_.newton.project_psd);
+    StaticObjective phi(assembler_, layout, config, true);
     const NewtonResult r = newton_minimize(phi, q, options_.newton, solver_);
     stats.newton_iterations += r.iterations;
     stats.line_search_steps += r.line_search_steps;

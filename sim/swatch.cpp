@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "sim/configuration.hpp"
+#include "sim/energies/wrapping.hpp"
 #include "sim/errors.hpp"
 
 namespace knitcal {
@@ -26,6 +27,34 @@ double sin2_between(const Vec3& axis, const Vec3& arm) {
 
 }  // namespace
 
+std::vector<WrappingPair> wrapping_pairs(const Swatch& sw) {
+  const Topology& t = sw.topology;
+  std::vector<WrappingPair> out;
+  for (size_t k = 0; k < t.stitch_contacts.size(); ++k) {
+    const StitchContact& sc = t.stitch_contacts[k];
+    const std::pair<int, int> arms[2] = {{sc.x4, sc.x2}, {sc.x5, sc.x3}};
+    for (const auto& [u, v] : arms) {
+      // Where both passes leave through the same node (the cast-on course's
+      // sinker and the next course's) there is no wrapping between them.
+      if (u < 0 || v < 0 || u == v) continue;
+      WrappingPair p;
+      p.contact = static_cast<int>(k);
+      p.q0 = sc.q0;
+      p.q1 = sc.q1;
+      p.arm_u = u;
+      p.arm_v = v;
+      p.rest_length = 0.5 * (sw.contact_rest_length_u[k] + sw.contact_rest_length_v[k]);
+      p.layout_angle = energies::wrapping_angle(node_position(sw.config, sc.q0),
+                                                node_position(sw.config, sc.q1),
+                                                node_position(sw.config, u),
+                                                node_position(sw.config, v));
+      p.sign = p.layout_angle >= 0 ? 1 : -1;
+      out.push_back(p);
+    }
+  }
+  return out;
+}
+
 LayoutQuality layout_quality(const Swatch& swatch, const Eigen::VectorXd& config) {
   const Topology& t = swatch.topology;
   LayoutQuality q;
@@ -35,16 +64,23 @@ LayoutQuality layout_quality(const Swatch& swatch, const Eigen::VectorXd& config
         q.min_segment_length,
         (node_position(config, s.b.node) - node_position(config, s.a.node)).norm());
   q.min_wrapping_sin2 = 1.0;
+  q.min_wrapping_angle = M_PI;
+  q.max_wrapping_angle = 0;
+  for (const WrappingPair& p : wrapping_pairs(swatch)) {
+    ++q.wrapping_pairs;
+    const double psi = std::abs(energies::wrapping_angle(
+        node_position(config, p.q0), node_position(config, p.q1), node_position(config, p.arm_u),
+        node_position(config, p.arm_v)));
+    q.min_wrapping_angle = std::min(q.min_wrapping_angle, psi);
+    q.max_wrapping_angle = std::max(q.max_wrapping_angle, psi);
+  }
   for (const StitchContact& sc : t.stitch_contacts) {
     const Vec3 x0 = node_position(config, sc.q0), x1 = node_position(config, sc.q1);
     const Vec3 axis = x1 - x0;
-    const std::pair<int, int> pairs[2] = {{sc.x4, sc.x3}, {sc.x2, sc.x5}};
-    for (const auto& [at_q0, at_q1] : pairs) {
-      if (at_q0 < 0 || at_q1 < 0) continue;
-      ++q.wrapping_pairs;
-      q.min_wrapping_sin2 = std::min(
-          {q.min_wrapping_sin2, sin2_between(axis, node_position(config, at_q0) - x0),
-           sin2_between(axis, node_position(config, at_q1) - x1)});
+    for (int arm : {sc.x2, sc.x3, sc.x4, sc.x5}) {
+      if (arm < 0) continue;
+      q.min_wrapping_sin2 =
+          std::min(q.min_wrapping_sin2, sin2_between(axis, node_position(config, arm) - x0));
     }
   }
   return q;

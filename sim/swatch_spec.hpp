@@ -15,8 +15,8 @@ namespace knitcal {
 // radius. A purl stitch above mirrors z. Data, so that rest-shape
 // compensation can replace it.
 struct LoopShape {
-  std::array<Vec3, 4> head = {Vec3(-0.375, 0.875, -0.5), Vec3(-0.125, 1.125, 0.5),
-                              Vec3(0.125, 1.125, 0.5), Vec3(0.375, 0.875, -0.5)};
+  std::array<Vec3, 4> head = {Vec3(-0.125, 0.875, -0.5), Vec3(-0.375, 1.125, 0.5),
+                              Vec3(0.375, 1.125, 0.5), Vec3(0.125, 0.875, -0.5)};
   std::string validate() const;
 };
 

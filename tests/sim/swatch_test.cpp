@@ -7,7 +7,6 @@
 #include <cmath>
 
 #include "sim/configuration.hpp"
-#include "sim/energies/wrapping.hpp"
 #include "sim/presets.hpp"
 
 namespace knitcal {
@@ -55,17 +54,21 @@ TEST(Swatch, ArcCoordinatesAreCumulativeLengthsAlongEachPass) {
 
 TEST(Swatch, YarnLengthPerStitchScalesMaterialLengths) {
   SwatchSpec s = spec_for("stockinette");
-  s.yarn_length_per_stitch_m = 0.0125;
-  const Swatch sw = build_swatch(s);
-  const auto& v = sw.topology.passes[1].visits;
   // An interior loop of course 1: 8 segments starting at its L_b.
-  const int start = 8 * (s.wales / 2 - 1);
-  double total = 0;
-  for (int i = start; i < start + 8; ++i)
-    total += arc_coordinate(sw.config, v[i + 1].node, v[i + 1].slot) -
-             arc_coordinate(sw.config, v[i].node, v[i].slot);
-  EXPECT_NEAR(total, 0.0125, 1e-12);
-  EXPECT_GT(sw.material_scale, 1.0);
+  auto loop_length = [&](const Swatch& sw) {
+    const auto& v = sw.topology.passes[1].visits;
+    const int start = 8 * (s.wales / 2 - 1);
+    double total = 0;
+    for (int i = start; i < start + 8; ++i)
+      total += arc_coordinate(sw.config, v[i + 1].node, v[i + 1].slot) -
+               arc_coordinate(sw.config, v[i].node, v[i].slot);
+    return total;
+  };
+  const double layout = loop_length(build_swatch(s));
+  s.yarn_length_per_stitch_m = 1.25 * layout;
+  const Swatch sw = build_swatch(s);
+  EXPECT_NEAR(loop_length(sw), 1.25 * layout, 1e-12 * layout);
+  EXPECT_NEAR(sw.material_scale, 1.25, 1e-12);
 }
 
 TEST(Swatch, PurlIsTheMirrorOfKnit) {
@@ -84,24 +87,33 @@ TEST(Swatch, PurlIsTheMirrorOfKnit) {
 }
 
 TEST(Swatch, WrappingAnglesOfTheLayout) {
-  // In a row-periodic flat layout the leg/leg pair of a stitch contact (the
-  // leg of loop r below q0 and the leg of loop r+1 above q1) are translates
-  // of each other, so that pair starts exactly unwrapped (ψ = 0) in
-  // stockinette. The rest angle's sign is the stitch's (knit +, purl −), so
-  // ψ = 0 is not ambiguous. Print the layout's angles for the record.
-  for (const char* pattern : {"stockinette", "garter"}) {
+  // The layout starts every wrapping pair more wrapped than the rest angle
+  // π/2 (so stitches tend to unwrap, paper §4.2), away from 0 and π, and a
+  // purl stitch wraps in the opposite sense of a knit one.
+  for (const char* pattern : {"stockinette", "garter", "rib2x2", "seed"}) {
     const Swatch sw = build_swatch(spec_for(pattern));
-    double lo = 10, hi = -10;
-    for (const StitchContact& sc : sw.topology.stitch_contacts) {
-      if (sc.x4 < 0 || sc.x3 < 0) continue;
-      const double psi = energies::wrapping_angle(
-          node_position(sw.config, sc.q0), node_position(sw.config, sc.q1),
-          node_position(sw.config, sc.x4), node_position(sw.config, sc.x3));
-      EXPECT_TRUE(std::isfinite(psi));
-      lo = std::min(lo, psi);
-      hi = std::max(hi, psi);
+    const auto pairs = wrapping_pairs(sw);
+    ASSERT_FALSE(pairs.empty());
+    double lo = 10, hi = 0;
+    // sense[left][end]: sign(ψ)·stitch for each kind of pair, which must not
+    // depend on whether the stitch is knit or purl.
+    int sense[2][2] = {{0, 0}, {0, 0}};
+    for (const WrappingPair& w : pairs) {
+      const StitchContact& sc = sw.topology.stitch_contacts[w.contact];
+      const double a = std::abs(w.layout_angle);
+      lo = std::min(lo, a);
+      hi = std::max(hi, a);
+      const int end = w.arm_u == sc.x4 ? 0 : 1;
+      const int s = (w.layout_angle > 0 ? 1 : -1) * static_cast<int>(sc.stitch);
+      int& expected = sense[sc.left ? 1 : 0][end];
+      if (expected == 0) expected = s;
+      EXPECT_EQ(s, expected) << pattern;
+      EXPECT_EQ(w.sign, w.layout_angle > 0 ? 1 : -1);
     }
-    std::printf("%s: layout wrapping angles (x4, x3 pairs) in [%.3f, %.3f] rad\n", pattern, lo, hi);
+    std::printf("%s: layout |ψ| in [%.1f°, %.1f°] over %zu pairs\n", pattern, lo * 180 / M_PI,
+                hi * 180 / M_PI, pairs.size());
+    EXPECT_GT(lo, 0.55 * M_PI) << pattern;
+    EXPECT_LT(hi, 0.9 * M_PI) << pattern;
   }
 }
 
