@@ -10,7 +10,11 @@ foreach(src ${KNITCAL_TEST_SOURCES})
   target_compile_definitions(${name} PRIVATE
     KNITCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     KNITCAL_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  set(labels unit)
+  if(name MATCHES "stability")
+    set(labels stability)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS ${labels})
 endforeach()
 
 add_test(NAME apps.swatch_command
