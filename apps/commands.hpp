@@ -8,6 +8,7 @@ namespace knitcal::app {
 // Each register_* adds a subcommand whose callback stores its body; the body
 // runs after parsing, under guarded().
 void register_swatch(CLI::App& app);
+void register_simulate(CLI::App& app);
 
 void set_selected(std::function<int()> body);
 int run_selected();

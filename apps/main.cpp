@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   CLI::App app{"knitcal: calibrate and test yarn-level simulations of knitted cloth"};
   app.require_subcommand(1);
   knitcal::app::register_swatch(app);
+  knitcal::app::register_simulate(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
