@@ -9,6 +9,7 @@ namespace knitcal::app {
 // runs after parsing, under guarded().
 void register_swatch(CLI::App& app);
 void register_simulate(CLI::App& app);
+void register_bench(CLI::App& app);
 
 void set_selected(std::function<int()> body);
 int run_selected();

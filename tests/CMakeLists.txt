@@ -20,3 +20,6 @@ endforeach()
 add_test(NAME apps.swatch_command
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/swatch_command_test.sh $<TARGET_FILE:knitcal>
           ${PROJECT_SOURCE_DIR}/data)
+add_test(NAME apps.simulate_command
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/simulate_command_test.sh $<TARGET_FILE:knitcal>)
+set_tests_properties(apps.swatch_command apps.simulate_command PROPERTIES LABELS apps)

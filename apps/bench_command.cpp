@@ -1,0 +1,141 @@
+// knitcal bench step: time implicit steps of a garter swatch hanging from its
+// top row, all effects on, after it is in motion.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "apps/commands.hpp"
+#include "apps/common.hpp"
+#include "sim/errors.hpp"
+#include "sim/presets.hpp"
+#include "sim/scenes.hpp"
+#include "sim/simulator.hpp"
+
+namespace knitcal::app {
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;  // kB on Linux
+}
+
+std::vector<int> parse_int_list(const std::string& text, const std::string& key) {
+  std::vector<int> out;
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, ',');) {
+    try {
+      size_t used = 0;
+      const int v = std::stoi(item, &used);
+      if (used != item.size() || v < 4) throw std::invalid_argument(item);
+      out.push_back(v);
+    } catch (const std::exception&) {
+      throw ConfigError("--" + key, key, item, "expected a comma list of loop counts ≥ 4");
+    }
+  }
+  if (out.empty()) throw ConfigError("--" + key, key, text, "empty list");
+  return out;
+}
+
+}  // namespace
+
+void register_bench(CLI::App& app) {
+  auto* bench = app.add_subcommand("bench", "benchmarks (not tests)");
+  auto* step = bench->add_subcommand(
+      "step", "µs per DoF per implicit step of a hanging garter swatch, all effects on");
+  auto loops = std::make_shared<std::string>("1000,10000,56000");
+  auto warmup = std::make_shared<int>(10);
+  auto timed = std::make_shared<int>(5);
+  auto schemes = std::make_shared<std::string>("newton,linearised");
+  auto solver = std::make_shared<std::string>("auto");
+  auto json = std::make_shared<bool>(false);
+  step->add_option("--loops", *loops, "comma list of approximate loop counts");
+  step->add_option("--warmup", *warmup, "untimed steps first, so the swatch is in motion");
+  step->add_option("--steps", *timed, "timed steps per size and scheme (the median is reported)");
+  step->add_option("--schemes", *schemes, "newton (converged) and/or linearised (one step)");
+  step->add_option("--linear-solver", *solver, "auto, cholesky or pcg");
+  step->add_flag("--json", *json, "one JSON object per size and scheme on stdout");
+  bench->require_subcommand(1);
+  step->callback([=] {
+    set_selected([=] {
+      const std::vector<int> sizes = parse_int_list(*loops, "loops");
+      std::vector<std::string> scheme_list;
+      {
+        std::stringstream ss(*schemes);
+        for (std::string s; std::getline(ss, s, ',');) {
+          if (s != "newton" && s != "linearised")
+            throw ConfigError("--schemes", "schemes", s, "expected newton and/or linearised");
+          scheme_list.push_back(s);
+        }
+      }
+      if (*warmup < 0 || *timed < 1)
+        throw ConfigError("--steps", "steps", std::to_string(*timed), "need ≥ 1 timed step, ≥ 0 warm-up");
+      const Preset p = preset("sweater");
+      if (!*json)
+        std::printf("%8s %9s %-10s %14s %8s %10s %10s %10s %8s\n", "loops", "dofs", "scheme",
+                    "us/dof/step", "newton", "assembly", "solve", "step", "rss_MB");
+      for (int n : sizes) {
+        const int side = std::max(2, static_cast<int>(std::lround(std::sqrt(double(n)))));
+        SwatchSpec spec;
+        spec.pattern = parse_pattern("garter");
+        spec.courses = side;
+        spec.wales = std::max(2, static_cast<int>(std::lround(double(n) / side)));
+        spec.loop_width_m = p.loop_width_m;
+        spec.loop_height_m = p.loop_height_m;
+        spec.yarn_radius_m = p.yarn_radius_m;
+        for (const std::string& scheme : scheme_list) {
+          Model model = build_model(build_swatch(spec), p.material, Effects::all());
+          model.layout.prescribe_nodes(course_nodes(model.topology(), -1));
+          SimulatorOptions opt;
+          opt.time_step = 1e-3;
+          opt.newton.force_scale = characteristic_force(model);
+          opt.newton.single_step = scheme == "linearised";
+          opt.newton.linear.kind = parse_linear_solver(*solver, "--linear-solver", "linear_solver");
+          Simulator sim(model, opt);
+          sim.layout_changed();
+          for (int i = 0; i < *warmup; ++i) sim.step();
+          std::vector<double> wall, assembly, solve, newton;
+          for (int i = 0; i < *timed; ++i) {
+            const StepStats st = sim.step();
+            wall.push_back(st.wall_s);
+            assembly.push_back(st.assembly_s);
+            solve.push_back(st.solve_s);
+            newton.push_back(st.newton_iterations);
+          }
+          const int dofs = model.layout.num_free();
+          const double us = 1e6 * median(wall) / dofs;
+          const int loops_built = spec.courses * spec.wales;
+          if (*json) {
+            std::printf("{\"loops\": %d, \"dofs\": %d, \"scheme\": \"%s\", \"us_per_dof_step\": %.4g, "
+                        "\"newton_iterations\": %.3g, \"assembly_s\": %.4g, \"solve_s\": %.4g, "
+                        "\"step_s\": %.4g, \"peak_rss_mb\": %.1f}\n",
+                        loops_built, dofs, scheme.c_str(), us, median(newton), median(assembly),
+                        median(solve), median(wall), peak_rss_mb());
+          } else {
+            std::printf("%8d %9d %-10s %14.3f %8.1f %10.4f %10.4f %10.4f %8.1f\n", loops_built, dofs,
+                        scheme.c_str(), us, median(newton), median(assembly), median(solve),
+                        median(wall), peak_rss_mb());
+          }
+          std::fflush(stdout);
+        }
+      }
+      return 0;
+    });
+  });
+}
+
+}  // namespace knitcal::app
