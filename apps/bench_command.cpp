@@ -63,11 +63,13 @@ void register_bench(CLI::App& app) {
   auto schemes = std::make_shared<std::string>("newton,linearised");
   auto solver = std::make_shared<std::string>("auto");
   auto json = std::make_shared<bool>(false);
+  auto projection = std::make_shared<std::string>("adaptive");
   step->add_option("--loops", *loops, "comma list of approximate loop counts");
   step->add_option("--warmup", *warmup, "untimed steps first, so the swatch is in motion");
   step->add_option("--steps", *timed, "timed steps per size and scheme (the median is reported)");
   step->add_option("--schemes", *schemes, "newton (converged) and/or linearised (one step)");
   step->add_option("--linear-solver", *solver, "auto, cholesky or pcg");
+  step->add_option("--projection", *projection, "PSD projection of term Hessians: adaptive, always, never");
   step->add_flag("--json", *json, "one JSON object per size and scheme on stdout");
   bench->require_subcommand(1);
   step->callback([=] {
@@ -104,6 +106,7 @@ void register_bench(CLI::App& app) {
           opt.time_step = 1e-3;
           opt.newton.force_scale = characteristic_force(model);
           opt.newton.single_step = scheme == "linearised";
+          opt.newton.projection = parse_projection(*projection, "--projection", "projection");
           opt.newton.linear.kind = parse_linear_solver(*solver, "--linear-solver", "linear_solver");
           Simulator sim(model, opt);
           sim.layout_changed();

@@ -29,6 +29,7 @@ struct SimulateFlags {
   int anchor_iterations = 1;
   bool single_step = false;
   std::string linear_solver = "auto";
+  std::string projection = "adaptive";
 };
 
 std::string scene_config_toml(const SimulateFlags& f, const SimulatorOptions& o) {
@@ -62,6 +63,7 @@ void register_simulate(CLI::App& app) {
   cmd->add_flag("--single-step", sim->single_step,
                 "one linearised Newton step per time step (the paper's scheme)");
   cmd->add_option("--linear-solver", sim->linear_solver, "auto, cholesky or pcg");
+  cmd->add_option("--projection", sim->projection, "PSD projection of term Hessians: adaptive, always, never");
   cmd->callback([flags, sim] {
     set_selected([flags, sim] {
       using Clock = std::chrono::steady_clock;
@@ -81,6 +83,7 @@ void register_simulate(CLI::App& app) {
       opt.newton.max_iterations =
           sim->max_newton > 0 ? sim->max_newton : (scene == Scene::Relax ? 5000 : 50);
       opt.newton.linear.kind = parse_linear_solver(sim->linear_solver, "--linear-solver", "linear_solver");
+      opt.newton.projection = parse_projection(sim->projection, "--projection", "projection");
       if (sim->frame_every < 1)
         throw ConfigError("--frame-every", "frame_every", std::to_string(sim->frame_every), "must be ≥ 1");
       if (scene == Scene::Hang && !(sim->duration_s > 0 && std::isfinite(sim->duration_s)))

@@ -103,21 +103,39 @@ class StencilTerm final : public EnergyTerm {
 
   double evaluate(const Eigen::VectorXd& config, Need need, Eigen::VectorXd* gradient,
                   HessianSink* hessian, bool project) const override {
+    // Instances run in parallel; the gradient is summed per thread and the
+    // Hessian scattered with atomic adds (two threads rarely hit one entry).
+    const long count = static_cast<long>(full_.size());
+    const bool want_g = need >= Need::Gradient && gradient;
+    const bool want_h = need >= Need::Hessian && hessian;
     double total = 0;
-    Vec<N> q;
-    for (size_t i = 0; i < full_.size(); ++i) {
-      for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
-      const LocalEnergy<N> e = fn_(q, params_[i], need);
-      total += e.value;
-      if (need >= Need::Gradient && gradient)
-        for (int k = 0; k < N; ++k)
-          if (free_[i][k] >= 0) (*gradient)[free_[i][k]] += e.gradient[k];
-      if (need >= Need::Hessian && hessian) {
-        const Mat<N> h = project ? project_psd<N>(e.hessian) : e.hessian;
-        const int* off = &offsets_[i * N * N];
-        for (int a = 0; a < N; ++a)
-          for (int b = 0; b < N; ++b)
-            if (off[a * N + b] >= 0) hessian->values[off[a * N + b]] += h(a, b);
+#pragma omp parallel reduction(+ : total) if (count > 2000)
+    {
+      Eigen::VectorXd local_g;
+      if (want_g) local_g.setZero(gradient->size());
+      Vec<N> q;
+#pragma omp for schedule(static)
+      for (long i = 0; i < count; ++i) {
+        for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
+        const LocalEnergy<N> e = fn_(q, params_[i], need);
+        total += e.value;
+        if (want_g)
+          for (int k = 0; k < N; ++k)
+            if (free_[i][k] >= 0) local_g[free_[i][k]] += e.gradient[k];
+        if (want_h) {
+          const Mat<N> h = project ? project_psd<N>(e.hessian) : e.hessian;
+          const int* off = &offsets_[static_cast<size_t>(i) * N * N];
+          for (int a = 0; a < N; ++a)
+            for (int b = 0; b < N; ++b)
+              if (off[a * N + b] >= 0) {
+#pragma omp atomic
+                hessian->values[off[a * N + b]] += h(a, b);
+              }
+        }
+      }
+      if (want_g) {
+#pragma omp critical(knitcal_gradient_sum)
+        *gradient += local_g;
       }
     }
     return total;

@@ -1,5 +1,7 @@
 #include "sim/newton.hpp"
 
+#include "sim/errors.hpp"
+
 #include <chrono>
 #include <cstdio>
 #include <cmath>
@@ -14,6 +16,14 @@ double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 }  // namespace
+
+Projection parse_projection(const std::string& name, const std::string& source,
+                            const std::string& key) {
+  if (name == "adaptive") return Projection::Adaptive;
+  if (name == "always") return Projection::Always;
+  if (name == "never") return Projection::Never;
+  throw ConfigError(source, key, name, "unknown projection; known: adaptive, always, never");
+}
 
 std::string NewtonOptions::validate() const {
   std::ostringstream o;

@@ -29,6 +29,8 @@ class Objective {
 // residual is below `exact_below` (quadratic convergence), falling back to the
 // projected one whenever the exact one is not positive definite.
 enum class Projection { Always, Never, Adaptive };
+Projection parse_projection(const std::string& name, const std::string& source,
+                            const std::string& key);
 
 struct NewtonOptions {
   int max_iterations = 50;
