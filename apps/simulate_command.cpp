@@ -57,7 +57,7 @@ void register_simulate(CLI::App& app) {
   cmd->add_option("--dt", sim->time_step_s, "time step, s");
   cmd->add_option("--frame-every", sim->frame_every, "write a frame every N steps");
   cmd->add_option("--tolerance", sim->tolerance, "Newton tolerance on the force-scaled residual");
-  cmd->add_option("--max-newton", sim->max_newton, "Newton iteration limit per solve");
+  cmd->add_option("--max-newton", sim->max_newton, "Newton iteration limit per solve (default 50 per time step, 2000 per static solve)");
   cmd->add_option("--anchor-iterations", sim->anchor_iterations,
                   "friction projections per step (>1 iterates to consistency)");
   cmd->add_flag("--single-step", sim->single_step,
@@ -80,8 +80,10 @@ void register_simulate(CLI::App& app) {
       opt.newton.tolerance = sim->tolerance;
       opt.newton.single_step = sim->single_step;
       opt.newton.force_scale = characteristic_force(model);
-      opt.newton.max_iterations =
-          sim->max_newton > 0 ? sim->max_newton : (scene == Scene::Relax ? 5000 : 50);
+      if (sim->max_newton > 0) {
+        opt.newton.max_iterations = sim->max_newton;
+        opt.static_max_iterations = sim->max_newton;
+      }
       opt.newton.linear.kind = parse_linear_solver(sim->linear_solver, "--linear-solver", "linear_solver");
       opt.newton.projection = parse_projection(sim->projection, "--projection", "projection");
       if (sim->frame_every < 1)

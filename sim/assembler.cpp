@@ -124,3 +124,37 @@ const Eigen::SparseMatrix<double>& Assembler::assemble_mass(const Eigen::VectorX
 }
 
 }  // namespace knitcal
+
+namespace knitcal {
+
+Eigen::VectorXd Assembler::hessian_product(const Eigen::VectorXd& config,
+                                           const Eigen::VectorXd& direction, bool project_psd,
+                                           const std::function<bool(const std::string&)>& only) const {
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(model_.layout.num_free());
+  for (const auto& term : model_.terms)
+    if (!only || only(term->name())) term->hessian_product(config, direction, out, project_psd);
+  return out;
+}
+
+Eigen::VectorXd Assembler::mass_product(const Eigen::VectorXd& config,
+                                        const Eigen::VectorXd& direction) const {
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(model_.layout.num_free());
+  Vec<8> q, d;
+  for (const auto& st : model_.segment_stencils) {
+    bool any = false;
+    for (int k = 0; k < 8; ++k) {
+      d[k] = direction[st[k]];
+      any = any || d[k] != 0;
+    }
+    if (!any) continue;
+    for (int k = 0; k < 8; ++k) q[k] = config[st[k]];
+    const Vec<8> md = energies::segment_mass(q, model_.material.linear_density_kg_per_m) * d;
+    for (int k = 0; k < 8; ++k) {
+      const int f = model_.layout.free_index(st[k]);
+      if (f >= 0) out[f] += md[k];
+    }
+  }
+  return out;
+}
+
+}  // namespace knitcal

@@ -34,6 +34,13 @@ class Assembler {
                           const std::function<bool(const std::string&)>& only = {});
   // The Hessian from the last assemble() with Need::Hessian (lower triangle).
   const Eigen::SparseMatrix<double>& hessian() const { return hessian_; }
+  // (∇²V · direction) on the free rows, `direction` over the full
+  // configuration; `only` as in assemble().
+  Eigen::VectorXd hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
+                                  bool project_psd,
+                                  const std::function<bool(const std::string&)>& only = {}) const;
+  // (M · direction) on the free rows, likewise.
+  Eigen::VectorXd mass_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction) const;
   // The mass matrix (MODEL.md §4) at `config`, in the same pattern.
   const Eigen::SparseMatrix<double>& assemble_mass(const Eigen::VectorXd& config);
 

@@ -43,6 +43,11 @@ class EnergyTerm {
   // cone first (per-term projection, MODEL.md §4).
   virtual double evaluate(const Eigen::VectorXd& config, Need need, Eigen::VectorXd* gradient,
                           HessianSink* hessian, bool project_psd) const = 0;
+  // Adds (∇²V · direction) to `out` on the free rows, with `direction` given
+  // over the full configuration (so prescribed entries count): the coupling of
+  // free DoFs to moving clamps.
+  virtual void hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
+                               Eigen::VectorXd& out, bool project_psd) const = 0;
 };
 
 // Projects a symmetric matrix onto the PSD cone (clamps negative eigenvalues).
@@ -139,6 +144,24 @@ class StencilTerm final : public EnergyTerm {
       }
     }
     return total;
+  }
+
+  void hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
+                       Eigen::VectorXd& out, bool project) const override {
+    Vec<N> q, d;
+    for (size_t i = 0; i < full_.size(); ++i) {
+      bool any = false;
+      for (int k = 0; k < N; ++k) {
+        d[k] = direction[full_[i][k]];
+        any = any || d[k] != 0;
+      }
+      if (!any) continue;
+      for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
+      const LocalEnergy<N> e = fn_(q, params_[i], Need::Hessian);
+      const Vec<N> hd = (project ? project_psd<N>(e.hessian) : e.hessian) * d;
+      for (int k = 0; k < N; ++k)
+        if (free_[i][k] >= 0) out[free_[i][k]] += hd[k];
+    }
   }
 
  private:

@@ -49,17 +49,6 @@ std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd
     for (size_t i = 0; i < v.size(); ++i) {
       // Only forces of this pass on nodes where it is the u (head) pass.
       auto on_u = [&](size_t k) { return v[k].slot == kSlotU; };
-      if (model.effects.stretch && i + 1 < v.size()) {
-        Vec<8> q;
-        q << node_position(config, v[i].node), arc_coordinate(config, v[i].node, v[i].slot),
-            node_position(config, v[i + 1].node),
-            arc_coordinate(config, v[i + 1].node, v[i + 1].slot);
-        const auto e = energies::stretch(q, {k_s}, Need::Gradient);
-        if (std::isfinite(e.value)) {
-          if (on_u(i)) add(v[i].node, -e.gradient.segment<3>(0));
-          if (on_u(i + 1)) add(v[i + 1].node, -e.gradient.segment<3>(4));
-        }
-      }
       if (model.effects.bending && i > 0 && i + 1 < v.size() && on_u(i)) {
         Vec<11> q;
         q << node_position(config, v[i - 1].node),
@@ -92,6 +81,27 @@ std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd
     if (!t.nodes[node].two_pass()) continue;
     const Vec3 normal = contact_normal(t, config, node);
     N[node] = std::abs(force_u.segment<3>(3 * node).dot(normal));
+    if (!model.effects.stretch) continue;
+    // Stretch (paper §4.3): each yarn passes the contact offset by R along the
+    // normal, so a segment under tension T pulls it onto the other yarn with
+    // T·R/√(l² + R²). Both yarns press equally at equilibrium: take the mean.
+    const Vec3 x = node_position(config, node);
+    double pressing = 0;
+    for (int slot = 0; slot < 2; ++slot) {
+      const auto& visits = t.passes[t.nodes[node].pass[slot]].visits;
+      const int i = t.nodes[node].visit[slot];
+      for (int j : {i - 1, i + 1}) {
+        if (j < 0 || j >= static_cast<int>(visits.size())) continue;
+        const Visit& nb = visits[j];
+        const double l = (node_position(config, nb.node) - x).norm();
+        const double L = std::abs(arc_coordinate(config, nb.node, nb.slot) -
+                                  arc_coordinate(config, node, slot));
+        if (!(L > 0)) continue;
+        const double tension = std::max(0.0, k_s * (l / L - 1));
+        pressing += tension * R / std::sqrt(l * l + R * R);
+      }
+    }
+    N[node] += 0.5 * pressing;
   }
   return N;
 }

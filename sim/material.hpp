@@ -16,7 +16,7 @@ struct Material {
   double wrapping_stiffness_N = 1e-2;        // k_w
   double wrapping_rest_angle_rad = 1.5707963267948966;  // ψ0 (sign comes from the stitch)
   double stitch_length_stiffness_N = 10.0;   // k_l
-  double loop_contact_stiffness_N = 1.0;     // k_c
+  double loop_contact_stiffness_N = 10.0;    // k_c
   double friction_stiffness_N_per_m = 1e3;   // k_f
   double friction_coefficient = 0.3;         // μ
   double rayleigh_alpha_per_s = 10.0;        // α

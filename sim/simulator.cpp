@@ -47,10 +47,10 @@ class IncrementalPotential final : public Objective {
                        bool project, const Eigen::SparseMatrix<double>& inertia_lower,
                        const Eigen::SparseMatrix<double>& mass_lower,
                        const Eigen::SparseMatrix<double>& damping_lower, Eigen::VectorXd q_pred,
-                       Eigen::VectorXd q_start, double h)
+                       Eigen::VectorXd q_start, double h, Eigen::VectorXd clamp_damping)
       : a_(a), layout_(layout), base_(base), project_(project), A_(inertia_lower),
         M_(mass_lower), D_(damping_lower), q_pred_(std::move(q_pred)),
-        q_start_(std::move(q_start)), h_(h) {}
+        q_start_(std::move(q_start)), h_(h), clamp_damping_(std::move(clamp_damping)) {}
 
   double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* g,
               const Eigen::SparseMatrix<double>** H) override {
@@ -60,8 +60,12 @@ class IncrementalPotential final : public Objective {
     const Eigen::VectorXd dp = q - q_pred_, dn = q - q_start_;
     const Eigen::VectorXd Mdp = M_.selfadjointView<Eigen::Lower>() * dp;
     const Eigen::VectorXd Ddn = D_.selfadjointView<Eigen::Lower>() * dn;
-    e += dp.dot(Mdp) / (2 * h_ * h_) + dn.dot(Ddn) / (2 * h_);
-    if (need >= Need::Gradient && g) *g += Mdp / (h_ * h_) + Ddn / h_;
+    // The damping energy over the full increment: the free-by-prescribed
+    // block couples the free DoFs to the clamps' motion (clamp_damping_ =
+    // D_fp Δp / h), so damping acts on the deformation rate, not on the
+    // absolute velocity next to a moving clamp.
+    e += dp.dot(Mdp) / (2 * h_ * h_) + dn.dot(Ddn) / (2 * h_) + clamp_damping_.dot(dn);
+    if (need >= Need::Gradient && g) *g += Mdp / (h_ * h_) + Ddn / h_ + clamp_damping_;
     if (need >= Need::Hessian && H) {
       total_ = a_.hessian();
       const int nnz = static_cast<int>(total_.nonZeros());
@@ -84,6 +88,7 @@ class IncrementalPotential final : public Objective {
   const Eigen::SparseMatrix<double>& D_;
   Eigen::VectorXd q_pred_, q_start_;
   double h_;
+  Eigen::VectorXd clamp_damping_;
   Eigen::SparseMatrix<double> total_;
 };
 
@@ -94,6 +99,8 @@ std::string SimulatorOptions::validate() const {
   if (!(time_step > 0) || !std::isfinite(time_step)) o << "time_step: must be positive (got " << time_step << ")";
   else if (max_halvings < 0) o << "max_halvings: must be ≥ 0 (got " << max_halvings << ")";
   else if (anchor_iterations < 1) o << "anchor_iterations: must be ≥ 1 (got " << anchor_iterations << ")";
+  else if (static_max_iterations < 1)
+    o << "static_max_iterations: must be ≥ 1 (got " << static_max_iterations << ")";
   else return newton.validate();
   return o.str();
 }
@@ -172,9 +179,23 @@ bool Simulator::try_step(double h, StepStats& stats) {
   const std::vector<double> normal =
       model_.friction ? normal_compression(model_, config) : std::vector<double>();
 
-  // Prescribed entries move with their velocity.
+  // Prescribed entries move with their velocity; their increment couples to
+  // the free DoFs through D (MODEL.md §4: D = αM + βK at the step start).
+  Eigen::VectorXd clamp_increment = Eigen::VectorXd::Zero(config.size());
+  bool clamps_move = false;
   for (int i = 0; i < layout.full_size(); ++i)
-    if (layout.kind(i) == DofKind::Prescribed) config[i] += h * velocity[i];
+    if (layout.kind(i) == DofKind::Prescribed && velocity[i] != 0) {
+      clamp_increment[i] = h * velocity[i];
+      clamps_move = true;
+    }
+  Eigen::VectorXd clamp_damping = Eigen::VectorXd::Zero(layout.num_free());
+  if (clamps_move && (alpha > 0 || beta > 0)) {
+    if (alpha > 0) clamp_damping += alpha * assembler_.mass_product(config, clamp_increment);
+    if (beta > 0)
+      clamp_damping += beta * assembler_.hessian_product(config, clamp_increment, true, is_elastic_family);
+    clamp_damping /= h;
+  }
+  config += clamp_increment;
 
   std::vector<double> anchors_before;
   if (model_.friction)
@@ -184,7 +205,7 @@ bool Simulator::try_step(double h, StepStats& stats) {
   const Eigen::VectorXd q_pred = q_n + h * v_n;
   NewtonOptions nopt = options_.newton;
   for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
-    IncrementalPotential phi(assembler_, layout, config, true, A, M, D, q_pred, q_n, h);
+    IncrementalPotential phi(assembler_, layout, config, true, A, M, D, q_pred, q_n, h, clamp_damping);
     const NewtonResult r = newton_minimize(phi, q, nopt, solver_);
     stats.newton_iterations += r.iterations;
     stats.line_search_steps += r.line_search_steps;
@@ -256,23 +277,35 @@ StepStats Simulator::solve_static() {
   const auto t0 = Clock::now();
   StepStats stats;
   const DofLayout& layout = model_.layout;
+  const Eigen::VectorXd config_start = config;
+  std::vector<double> anchors_before;
+  if (model_.friction)
+    for (const auto& p : model_.friction->params()) anchors_before.push_back(p.anchor);
   Eigen::VectorXd q = layout.gather(config);
   const std::vector<double> normal =
       model_.friction ? normal_compression(model_, config) : std::vector<double>();
+  NewtonOptions nopt = options_.newton;
+  nopt.max_iterations = options_.static_max_iterations;
+  nopt.single_step = false;
   for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
     StaticObjective phi(assembler_, layout, config, true);
-    const NewtonResult r = newton_minimize(phi, q, options_.newton, solver_);
+    const NewtonResult r = newton_minimize(phi, q, nopt, solver_);
     stats.newton_iterations += r.iterations;
     stats.line_search_steps += r.line_search_steps;
     stats.residual = r.residual;
     stats.assembly_s += r.assembly_s;
     stats.solve_s += r.solve_s;
     stats.converged = r.converged;
-    layout.scatter(q, config);
     if (!r.converged) {
+      config = config_start;
+      if (model_.friction) {
+        auto& ps = model_.friction->params();
+        for (size_t i = 0; i < ps.size(); ++i) ps[i].anchor = anchors_before[i];
+      }
       stats.wall_s = seconds_since(t0);
       return stats;
     }
+    layout.scatter(q, config);
     if (!model_.friction) break;
     const AnchorUpdate u = project_anchors(model_, config, normal);
     stats.anchors_moved += u.moved;

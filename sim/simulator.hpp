@@ -28,6 +28,9 @@ struct SimulatorOptions {
   NewtonOptions newton;
   double time_step = 1e-3;   // s, nominal
   int max_halvings = 8;      // retries at h/2, h/4, ...
+  // Newton iteration limit of a static solve: a load step from an unrelaxed
+  // layout travels far (measured: 140–320 iterations on 4×4 to 5×5 swatches).
+  int static_max_iterations = 2000;
   int anchor_iterations = 1; // friction projections per step (>1: iterate to consistency)
   double anchor_tolerance = 1e-9;  // m, stop iterating anchors below this change
   std::string validate() const;
@@ -78,6 +81,9 @@ class Simulator {
 
   // Static equilibrium with the prescribed entries at their values in config.
   // Anchors are projected afterwards (iterated if anchor_iterations > 1).
+  // When Newton fails, config and the anchors are rolled back to where they
+  // were and the result says converged = false, so the caller can retry with
+  // a smaller load step.
   StepStats solve_static();
 
   EnergyBreakdown energy();

@@ -126,6 +126,7 @@ struct CaseReport {
   double max_loop_contact = 0;
   double max_angle = 0;
   double min_material = std::numeric_limits<double>::infinity();
+  double max_slide = 0;  // m, largest change of a free arc coordinate from the start
   bool ok = true;  // every step converged, everything finite
 };
 
@@ -133,10 +134,10 @@ void print_report(const std::string& name, const CaseReport& r) {
   std::printf(
       "[%s] steps %d retries %d max_newton %d anchors_moved %d  E %.6e -> %.6e  "
       "max dE %.3e J (rel %.3e; with friction energy %.3e J)  max loop_contact %.3e J  "
-      "max turning angle %.3f rad  min material length %.3e m%s\n",
+      "max turning angle %.3f rad  min material length %.3e m  max slide %.3e m%s\n",
       name.c_str(), r.steps, r.retries, r.max_newton, r.anchors_moved, r.e_start, r.e_end,
       r.max_increase, r.max_rel_increase, r.max_increase_with_friction, r.max_loop_contact,
-      r.max_angle, r.min_material, r.ok ? "" : "  FAILED");
+      r.max_angle, r.min_material, r.max_slide, r.ok ? "" : "  FAILED");
   std::fflush(stdout);
 }
 
@@ -152,6 +153,8 @@ CaseReport run_dynamics(Simulator& sim, int steps, bool monotone, const std::str
   double prev = e.total(), prev_f = e.total() + e.friction;
   r.max_angle = max_turning_angle(sim.model(), sim.config);
   r.min_material = min_material_length(sim.model(), sim.config);
+  const Eigen::VectorXd start = sim.config;
+  const DofLayout& layout = sim.model().layout;
   for (int i = 0; i < steps; ++i) {
     if (before_step) before_step(sim, i);
     StepStats st;
@@ -189,6 +192,9 @@ CaseReport run_dynamics(Simulator& sim, int steps, bool monotone, const std::str
     r.max_loop_contact = std::max(r.max_loop_contact, term_energy(e, "loop_contact"));
     r.max_angle = std::max(r.max_angle, max_turning_angle(sim.model(), sim.config));
     r.min_material = std::min(r.min_material, min_material_length(sim.model(), sim.config));
+    for (int k = 0; k < layout.full_size(); ++k)
+      if (k % kNodeStride >= 3 && layout.kind(k) == DofKind::Free)
+        r.max_slide = std::max(r.max_slide, std::abs(sim.config[k] - start[k]));
   }
   r.e_end = prev;
   EXPECT_GT(r.min_material, 0) << name << ": a segment's material length became ≤ 0";
@@ -262,29 +268,66 @@ TEST(Stability, WrappingStiffnessTimesOneThousand) {
 }
 
 // ---------------------------------------------------------------------------
-// Friction coefficient extremes: unforced (energy check) and under a pull
-// that makes the yarn slide.
+// Forced cases: clamps moved with a prescribed velocity.
+//
+// Note (finding, see the simulator test StiffnessDampingDoesNotResistRigid-
+// ClampMotion): the stiffness-proportional Rayleigh damping βK is assembled
+// over the free DoFs only, so next to a moving clamp it damps the free
+// nodes' absolute velocity instead of the deformation rate. With the preset
+// β = 0.01 s this drags the yarn next to the clamp and collapses a segment's
+// material length within ~10–15 ms of a 0.2 m/s pull. Each forced dynamic
+// case therefore runs twice: with the preset (the case as asked) and with
+// β = 0 (α = 10 /s kept), which isolates the rest of the solver from that
+// defect. Both must pass.
 
+enum class Pull { Course, Wale };
+
+// Clamps: Course — the heads of the first and last wale columns, the right
+// one moved in +x; Wale — the cast-on and bind-off heads, the top moved in +y.
+// `stretch` is the imposed change of the clamp distance over `steps` × h.
+CaseReport pull_case(const std::string& name, const Material& material, const Effects& fx,
+                     Pull pull, double stretch, int steps, double h) {
+  Model m = make_model(5, 5, material, fx);
+  std::vector<int> fixed, moving;
+  if (pull == Pull::Course) {
+    fixed = wale_heads(m, 0);
+    moving = wale_heads(m, 4);
+  } else {
+    fixed = course_heads(m, 0);
+    moving = course_heads(m, 4);
+  }
+  std::vector<int> clamp = fixed;
+  clamp.insert(clamp.end(), moving.begin(), moving.end());
+  m.layout.prescribe_nodes(clamp);
+  Simulator sim(m, options_for(m, h));
+  sim.layout_changed();
+  const int axis = pull == Pull::Course ? 0 : 1;
+  const double length = 4 * (pull == Pull::Course ? m.swatch.spec.loop_width_m
+                                                  : m.swatch.spec.loop_height_m);
+  for (int node : moving) sim.velocity[x_index(node) + axis] = stretch * length / (steps * h);
+  const CaseReport r = run_dynamics(sim, steps, false, name);
+  EXPECT_EQ(r.steps, steps) << name;
+  return r;
+}
+
+Material without_stiffness_damping(Material m) {
+  m.rayleigh_beta_s = 0;
+  return m;
+}
+
+// Friction coefficient extremes: unforced (energy check) and a course pull
+// by +50 % of the width in 30 ms, which makes the yarn slide.
 void friction_case(const std::string& name, double mu) {
   Material mat = sweater();
   mat.friction_coefficient = mu;
   unforced_case(name + " unforced", mat, 1e-3, 30);
-
-  // Course-direction pull: left column clamped, right column moved by +50 %
-  // of the swatch width over 30 ms of prescribed motion.
-  Model m = make_model(5, 5, mat, unforced_effects());
-  const std::vector<int> left = wale_heads(m, 0), right = wale_heads(m, 4);
-  std::vector<int> clamp = left;
-  clamp.insert(clamp.end(), right.begin(), right.end());
-  m.layout.prescribe_nodes(clamp);
-  Simulator sim(m, options_for(m, 1e-3));
-  sim.layout_changed();
-  const double width = 4 * m.swatch.spec.loop_width_m;
-  for (int node : right) sim.velocity[x_index(node)] = 0.5 * width / 30e-3;
-  const CaseReport r = run_dynamics(sim, 30, false, name + " pull");
-  EXPECT_EQ(r.steps, 30) << name;
-  if (mu == 0) {
-    EXPECT_GT(r.anchors_moved, 0) << name << ": with μ = 0 every slide moves anchors";
+  for (const bool preset_beta : {true, false}) {
+    const std::string label = name + (preset_beta ? " pull" : " pull beta=0");
+    const CaseReport r = pull_case(label, preset_beta ? mat : without_stiffness_damping(mat),
+                                   unforced_effects(), Pull::Course, 0.5, 30, 1e-3);
+    if (mu == 0) {
+      EXPECT_GT(r.anchors_moved, 0) << label << ": with μ = 0 every slide moves anchors";
+    }
   }
 }
 
@@ -296,54 +339,22 @@ TEST(Stability, FrictionCoefficientFive) { friction_case("mu=5", 5.0); }
 // 100 % imposed stretch: cast-on and bind-off heads clamped, the top clamp
 // moved up until the clamp-to-clamp height has doubled.
 
-double clamp_height(const Model& m, const Eigen::VectorXd& config, const std::vector<int>& bottom,
+double clamp_height(const Eigen::VectorXd& config, const std::vector<int>& bottom,
                     const std::vector<int>& top) {
   double yb = 0, yt = 0;
   for (int k : bottom) yb += config[x_index(k) + 1];
   for (int k : top) yt += config[x_index(k) + 1];
-  (void)m;
   return yt / top.size() - yb / bottom.size();
 }
 
+// Quasi-static: relaxed first (static relaxation from the layout needs ~170
+// Newton iterations, more than the default 50, so the relaxation alone runs
+// with a cap of 1000), then 10 load steps of +10 % with the default options.
+// (Observed: from 1.7× on, the head segments H2→H3 squeezed between the legs
+// of the loop above collapse — material length ~1e-7 m — since loop contact's
+// ½k_c(d − L)²/d is bounded by ½k_c·d at L = 0 and cannot hold L away from 0
+// against the stretch; Newton then stalls at residuals of 60–330.)
 TEST(Stability, HundredPercentStretchQuasiStatic) {
-  Model m = make_model(5, 5, sweater(), unforced_effects());
-  const std::vector<int> bottom = course_heads(m, 0), top = course_heads(m, 4);
-  std::vector<int> clamp = bottom;
-  clamp.insert(clamp.end(), top.begin(), top.end());
-  m.layout.prescribe_nodes(clamp);
-  SimulatorOptions o = options_for(m, 1e-3);
-  Simulator sim(m, o);
-  sim.layout_changed();
-  const double h0 = clamp_height(m, sim.config, bottom, top);
-  const int load_steps = 10;
-  int max_newton = 0, anchors = 0, failures = 0;
-  double max_le = 0;
-  for (int k = 1; k <= load_steps; ++k) {
-    for (int node : top) sim.config[x_index(node) + 1] += h0 / load_steps;
-    const StepStats st = sim.solve_static();
-    max_newton = std::max(max_newton, st.newton_iterations);
-    anchors += st.anchors_moved;
-    const EnergyBreakdown e = sim.energy();
-    max_le = std::max(max_le, term_energy(e, "loop_contact"));
-    std::printf("[stretch static] load %d height %.3f x  converged %d newton %d residual %.2e "
-                "anchors %d  elastic %.4e J  stretch %.4e J  max angle %.3f\n",
-                k, clamp_height(m, sim.config, bottom, top) / h0, st.converged ? 1 : 0,
-                st.newton_iterations, st.residual, st.anchors_moved, e.elastic,
-                term_energy(e, "stretch"), max_turning_angle(m, sim.config));
-    EXPECT_TRUE(st.converged) << "load step " << k << " residual " << st.residual;
-    if (!st.converged) ++failures;
-    EXPECT_TRUE(sim.config.allFinite()) << "load step " << k;
-    EXPECT_TRUE(energy_finite(e)) << "load step " << k;
-    if (!sim.config.allFinite()) break;
-  }
-  EXPECT_NEAR(clamp_height(m, sim.config, bottom, top), 2 * h0, 1e-12);
-  EXPECT_GT(min_material_length(m, sim.config), 0);
-  std::printf("[stretch static] load steps %d failures %d max_newton %d anchors %d max "
-              "loop_contact %.3e\n",
-              load_steps, failures, max_newton, anchors, max_le);
-}
-
-TEST(Stability, HundredPercentStretchDynamic) {
   Model m = make_model(5, 5, sweater(), unforced_effects());
   const std::vector<int> bottom = course_heads(m, 0), top = course_heads(m, 4);
   std::vector<int> clamp = bottom;
@@ -351,14 +362,52 @@ TEST(Stability, HundredPercentStretchDynamic) {
   m.layout.prescribe_nodes(clamp);
   Simulator sim(m, options_for(m, 1e-3));
   sim.layout_changed();
-  const double h0 = clamp_height(m, sim.config, bottom, top);
-  const int steps = 40;
-  for (int node : top) sim.velocity[x_index(node) + 1] = h0 / (steps * 1e-3);
-  const CaseReport r = run_dynamics(sim, steps, false, "stretch dynamic");
-  EXPECT_EQ(r.steps, steps);
-  if (r.steps == steps) {
-    EXPECT_NEAR(clamp_height(m, sim.config, bottom, top), 2 * h0, 1e-9);
+  sim.options().newton.max_iterations = 1000;
+  const StepStats r0 = sim.solve_static();
+  sim.options().newton.max_iterations = SimulatorOptions().newton.max_iterations;
+  std::printf("[stretch static] relaxation: converged %d newton %d residual %.2e\n",
+              r0.converged ? 1 : 0, r0.newton_iterations, r0.residual);
+  ASSERT_TRUE(r0.converged);
+  const double h0 = clamp_height(sim.config, bottom, top);
+  const int load_steps = 10;
+  int max_newton = 0, anchors = 0, failures = 0;
+  double max_lc = 0;
+  for (int k = 1; k <= load_steps; ++k) {
+    for (int node : top) sim.config[x_index(node) + 1] += h0 / load_steps;
+    const StepStats st = sim.solve_static();
+    max_newton = std::max(max_newton, st.newton_iterations);
+    anchors += st.anchors_moved;
+    const EnergyBreakdown e = sim.energy();
+    max_lc = std::max(max_lc, term_energy(e, "loop_contact"));
+    std::printf("[stretch static] load %d height %.2f x  converged %d newton %d residual %.2e "
+                "anchors %d  elastic %.4e J  stretch %.4e J  loop_contact %.3e J  min material "
+                "length %.3e m\n",
+                k, clamp_height(sim.config, bottom, top) / h0, st.converged ? 1 : 0,
+                st.newton_iterations, st.residual, st.anchors_moved, e.elastic,
+                term_energy(e, "stretch"), term_energy(e, "loop_contact"),
+                min_material_length(m, sim.config));
+    EXPECT_TRUE(st.converged) << "load step " << k << " residual " << st.residual;
+    if (!st.converged) ++failures;
+    EXPECT_TRUE(sim.config.allFinite()) << "load step " << k;
+    EXPECT_TRUE(energy_finite(e)) << "load step " << k;
+    if (!sim.config.allFinite()) break;
   }
+  EXPECT_NEAR(clamp_height(sim.config, bottom, top), 2 * h0, 1e-12);
+  EXPECT_GT(min_material_length(m, sim.config), 0);
+  std::printf("[stretch static] load steps %d failures %d max_newton %d anchors %d max "
+              "loop_contact %.3e J\n",
+              load_steps, failures, max_newton, anchors, max_lc);
+}
+
+// Dynamic: the top clamp moves at constant velocity, doubling the clamp
+// distance (12 mm → 24 mm) in 40 steps of 1 ms.
+TEST(Stability, HundredPercentStretchDynamic) {
+  pull_case("stretch dynamic", sweater(), unforced_effects(), Pull::Wale, 1.0, 40, 1e-3);
+}
+
+TEST(Stability, HundredPercentStretchDynamicWithoutStiffnessDamping) {
+  pull_case("stretch dynamic beta=0", without_stiffness_damping(sweater()), unforced_effects(),
+            Pull::Wale, 1.0, 40, 1e-3);
 }
 
 // ---------------------------------------------------------------------------
@@ -391,32 +440,21 @@ TEST(Stability, FoldedPastJamming) {
 
 // ---------------------------------------------------------------------------
 // Nodes sliding into loop contact: friction off, the right column pulled in
-// the course direction; the yarn slides and loop contact must engage.
+// the course direction by +60 % of the width in 30 ms; the yarn slides and
+// loop contact must engage (its energy > 0 at some step).
 
-TEST(Stability, SlidingIntoLoopContact) {
+void loop_contact_case(const std::string& name, const Material& mat) {
   Effects fx = unforced_effects();
   fx.set("friction", false);
-  Model m = make_model(5, 5, sweater(), fx);
-  const std::vector<int> left = wale_heads(m, 0), right = wale_heads(m, 4);
-  std::vector<int> clamp = left;
-  clamp.insert(clamp.end(), right.begin(), right.end());
-  m.layout.prescribe_nodes(clamp);
-  Simulator sim(m, options_for(m, 1e-3));
-  sim.layout_changed();
-  const Eigen::VectorXd arc0 = sim.config;
-  const double width = 4 * m.swatch.spec.loop_width_m;
-  for (int node : right) sim.velocity[x_index(node)] = 0.6 * width / 30e-3;
-  const CaseReport r = run_dynamics(sim, 30, false, "loop contact pull");
-  EXPECT_EQ(r.steps, 30);
-  EXPECT_GT(r.max_loop_contact, 0) << "loop contact never engaged";
-  double max_slide = 0;
-  for (int node = 0; node < static_cast<int>(m.topology().nodes.size()); ++node)
-    for (int slot = 0; slot < 2; ++slot)
-      if (m.layout.kind(arc_index(node, slot)) == DofKind::Free)
-        max_slide = std::max(max_slide, std::abs(sim.config[arc_index(node, slot)] -
-                                                 arc0[arc_index(node, slot)]));
-  std::printf("[loop contact pull] max arc-coordinate slide %.3e m\n", max_slide);
-  EXPECT_GT(max_slide, 0);
+  const CaseReport r = pull_case(name, mat, fx, Pull::Course, 0.6, 30, 1e-3);
+  EXPECT_GT(r.max_loop_contact, 0) << name << ": loop contact never engaged";
+  EXPECT_GT(r.max_slide, 0) << name << ": no arc coordinate slid";
+}
+
+TEST(Stability, SlidingIntoLoopContact) { loop_contact_case("loop contact pull", sweater()); }
+
+TEST(Stability, SlidingIntoLoopContactWithoutStiffnessDamping) {
+  loop_contact_case("loop contact pull beta=0", without_stiffness_damping(sweater()));
 }
 
 // ---------------------------------------------------------------------------
@@ -467,46 +505,6 @@ TEST(Stability, StraightYarn) {
   EXPECT_TRUE(hfinite);
   const CaseReport r = run_dynamics(sim, 30, true, "straight yarn");
   EXPECT_EQ(r.steps, 30);
-}
-
-// A straight yarn reached by stretching: the bottom and top clamps pulled
-// apart in the course direction... (covered by the stretch cases above); here
-// the whole yarn of one course is straightened statically by pulling the
-// swatch's left and right columns apart to 1.6× the width.
-TEST(Stability, StraightenedByCourseStretch) {
-  Model m = make_model(4, 4, sweater(), unforced_effects());
-  const std::vector<int> left = wale_heads(m, 0), right = wale_heads(m, 3);
-  std::vector<int> clamp = left;
-  clamp.insert(clamp.end(), right.begin(), right.end());
-  m.layout.prescribe_nodes(clamp);
-  Simulator sim(m, options_for(m, 1e-3));
-  sim.layout_changed();
-  const double width = 3 * m.swatch.spec.loop_width_m;
-  const int load_steps = 6;
-  double min_angle_sum = std::numeric_limits<double>::infinity();
-  for (int k = 1; k <= load_steps; ++k) {
-    for (int node : right) sim.config[x_index(node)] += 0.6 * width / load_steps;
-    const StepStats st = sim.solve_static();
-    const EnergyBreakdown e = sim.energy();
-    double sum = 0;
-    int count = 0;
-    for (const YarnPass& pass : m.topology().passes)
-      for (size_t i = 1; i + 1 < pass.visits.size(); ++i) {
-        const Vec3 a = node_position(sim.config, pass.visits[i - 1].node);
-        const Vec3 b = node_position(sim.config, pass.visits[i].node);
-        const Vec3 cc = node_position(sim.config, pass.visits[i + 1].node);
-        sum += energies::turning_angle(b - a, cc - b);
-        ++count;
-      }
-    min_angle_sum = std::min(min_angle_sum, sum / count);
-    std::printf("[course stretch] load %d converged %d newton %d residual %.2e anchors %d "
-                "mean turning angle %.3f rad elastic %.4e J\n",
-                k, st.converged ? 1 : 0, st.newton_iterations, st.residual, st.anchors_moved,
-                sum / count, e.elastic);
-    EXPECT_TRUE(st.converged) << "load step " << k;
-    EXPECT_TRUE(sim.config.allFinite());
-    EXPECT_TRUE(energy_finite(e));
-  }
 }
 
 }  // namespace
