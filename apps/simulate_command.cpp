@@ -93,6 +93,25 @@ void register_simulate(CLI::App& app) {
       if (scene == Scene::Hang && !model.effects.inertia)
         throw ConfigError("--effects", "effects", model.effects.to_string(),
                           "the hang scene is dynamic and needs inertia");
+      // Progress for long static solves: the residual falls towards the
+      // tolerance, so the estimate of the time left extrapolates its log.
+      auto last_progress = std::make_shared<Clock::time_point>(Clock::now());
+      auto first_residual = std::make_shared<double>(-1.0);
+      if (scene == Scene::Relax)
+        opt.newton.on_iteration = [=, tol = opt.newton.tolerance](int it, double residual) {
+          if (*first_residual < 0) *first_residual = residual;
+          if (std::chrono::duration<double>(Clock::now() - *last_progress).count() < 2.0) return;
+          *last_progress = Clock::now();
+          const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+          const double done = std::log(*first_residual / std::max(residual, 1e-300)) /
+                              std::log(*first_residual / tol);
+          if (done > 0.01)
+            std::fprintf(stderr, "simulate: Newton iteration %d, residual %.2e (tolerance %.0e), %.0f s elapsed, about %.0f s left\n",
+                         it, residual, tol, elapsed, elapsed * std::max(0.0, 1 - done) / done);
+          else
+            std::fprintf(stderr, "simulate: Newton iteration %d, residual %.2e (tolerance %.0e), %.0f s elapsed\n",
+                         it, residual, tol, elapsed);
+        };
       Simulator simulator(model, opt);
       simulator.layout_changed();
 

@@ -154,6 +154,8 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     t0 = Clock::now();
     phi = objective.eval(q, Need::Hessian, &g, &H);
     r.assembly_s += seconds_since(t0);
+    if (opt.on_iteration)
+      opt.on_iteration(it + 1, g.size() ? g.cwiseAbs().maxCoeff() / opt.force_scale : 0.0);
     if (!std::isfinite(phi) || !g.allFinite()) {
       r.message = "objective or gradient became non-finite";
       return r;

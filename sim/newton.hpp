@@ -4,6 +4,7 @@
 // solve, backtracking (Armijo) line search on the objective, convergence on
 // a force-scaled residual ‖∇Φ‖∞ / force_scale. A failure (NaN, no descent,
 // no progress) is reported, never hidden.
+#include <functional>
 #include <string>
 
 #include <Eigen/Sparse>
@@ -45,6 +46,8 @@ struct NewtonOptions {
   bool single_step = false;
   LinearSolverOptions linear;
   bool verbose = false;  // one line per iteration on stderr
+  // Called after every iteration (iteration, force-scaled residual), e.g. for progress.
+  std::function<void(int, double)> on_iteration;
 
   std::string validate() const;
 };
