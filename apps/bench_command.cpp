@@ -92,13 +92,8 @@ void register_bench(CLI::App& app) {
                     "us/dof/step", "newton", "assembly", "solve", "step", "rss_MB");
       for (int n : sizes) {
         const int side = std::max(2, static_cast<int>(std::lround(std::sqrt(double(n)))));
-        SwatchSpec spec;
-        spec.pattern = parse_pattern("garter");
-        spec.courses = side;
-        spec.wales = std::max(2, static_cast<int>(std::lround(double(n) / side)));
-        spec.loop_width_m = p.loop_width_m;
-        spec.loop_height_m = p.loop_height_m;
-        spec.yarn_radius_m = p.yarn_radius_m;
+        const SwatchSpec spec = preset_swatch(
+            "sweater", "garter", side, std::max(2, static_cast<int>(std::lround(double(n) / side))));
         for (const std::string& scheme : scheme_list) {
           Model model = build_model(build_swatch(spec), p.material, Effects::all());
           model.layout.prescribe_nodes(course_nodes(model.topology(), -1));

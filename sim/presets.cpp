@@ -57,4 +57,17 @@ std::vector<std::string> preset_names() {
   return names;
 }
 
+SwatchSpec preset_swatch(const std::string& preset_name, const std::string& pattern, int courses,
+                         int wales) {
+  const Preset p = preset(preset_name);
+  SwatchSpec s;
+  s.pattern = parse_pattern(pattern);
+  s.courses = courses;
+  s.wales = wales;
+  s.loop_width_m = p.loop_width_m;
+  s.loop_height_m = p.loop_height_m;
+  s.yarn_radius_m = p.yarn_radius_m;
+  return s;
+}
+
 }  // namespace knitcal

@@ -20,4 +20,8 @@ Preset preset(const std::string& name, const std::string& source = "preset",
               const std::string& key = "preset");
 std::vector<std::string> preset_names();
 
+// A swatch with a preset's geometry (loop width, height, yarn radius).
+SwatchSpec preset_swatch(const std::string& preset_name, const std::string& pattern, int courses,
+                         int wales);
+
 }  // namespace knitcal

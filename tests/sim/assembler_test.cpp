@@ -16,15 +16,8 @@ namespace {
 
 Model small_model(const std::string& pattern, int courses, int wales,
                   Effects effects = Effects::all()) {
-  SwatchSpec spec;
-  const Preset p = preset("sweater");
-  spec.pattern = parse_pattern(pattern);
-  spec.courses = courses;
-  spec.wales = wales;
-  spec.loop_width_m = p.loop_width_m;
-  spec.loop_height_m = p.loop_height_m;
-  spec.yarn_radius_m = p.yarn_radius_m;
-  return build_model(build_swatch(spec), p.material, effects);
+  return build_model(build_swatch(preset_swatch("sweater", pattern, courses, wales)),
+                     preset("sweater").material, effects);
 }
 
 // The layout perturbed: positions by ~R/5, free arc coordinates by ~R/20.

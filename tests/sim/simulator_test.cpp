@@ -3,6 +3,7 @@
 // equilibrium, the one-linearised-step scheme's convergence to Newton as
 // h → 0, friction anchors under stretch and release, and Rayleigh damping
 // under a moving clamp. Every test prints the figures it checks.
+#include "sim/scenes.hpp"
 #include "sim/simulator.hpp"
 
 #include <gtest/gtest.h>
@@ -24,25 +25,14 @@ namespace {
 
 Model make_model(int courses, int wales, const Material& material, const Effects& effects,
                  const std::string& pattern = "garter") {
-  const Preset p = preset("sweater");
-  SwatchSpec s;
-  s.pattern = parse_pattern(pattern);
-  s.courses = courses;
-  s.wales = wales;
-  s.loop_width_m = p.loop_width_m;
-  s.loop_height_m = p.loop_height_m;
-  s.yarn_radius_m = p.yarn_radius_m;
-  return build_model(build_swatch(s), material, effects);
+  return build_model(build_swatch(preset_swatch("sweater", pattern, courses, wales)), material,
+                     effects);
 }
 
 Material sweater() { return preset("sweater").material; }
 
 std::vector<int> course_heads(const Model& m, int course) {
-  std::vector<int> out;
-  for (const Loop& l : m.topology().loops)
-    if (l.course == course)
-      for (int k : l.head) out.push_back(k);
-  return out;
+  return course_nodes(m.topology(), course);
 }
 
 SimulatorOptions options_for(const Model& m, double h) {

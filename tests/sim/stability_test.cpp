@@ -23,6 +23,7 @@
 #include "sim/errors.hpp"
 #include "sim/model.hpp"
 #include "sim/presets.hpp"
+#include "sim/scenes.hpp"
 #include "sim/simulator.hpp"
 #include "sim/swatch.hpp"
 
@@ -33,15 +34,8 @@ constexpr double kEnergyTolerance = 1e-9;  // relative to |E_k|
 
 Model make_model(int courses, int wales, const Material& material, const Effects& effects,
                  const std::string& pattern = "garter") {
-  const Preset p = preset("sweater");
-  SwatchSpec s;
-  s.pattern = parse_pattern(pattern);
-  s.courses = courses;
-  s.wales = wales;
-  s.loop_width_m = p.loop_width_m;
-  s.loop_height_m = p.loop_height_m;
-  s.yarn_radius_m = p.yarn_radius_m;
-  return build_model(build_swatch(s), material, effects);
+  return build_model(build_swatch(preset_swatch("sweater", pattern, courses, wales)), material,
+                     effects);
 }
 
 Material sweater() { return preset("sweater").material; }
@@ -54,11 +48,7 @@ Effects unforced_effects() {
 
 // Head nodes of every loop of `course` (course 0: cast-on; courses−1: bind-off).
 std::vector<int> course_heads(const Model& m, int course) {
-  std::vector<int> out;
-  for (const Loop& l : m.topology().loops)
-    if (l.course == course)
-      for (int k : l.head) out.push_back(k);
-  return out;
+  return course_nodes(m.topology(), course);
 }
 
 // Head nodes of every loop of column `wale`.

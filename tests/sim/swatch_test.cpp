@@ -13,15 +13,7 @@ namespace knitcal {
 namespace {
 
 SwatchSpec spec_for(const std::string& pattern, const std::string& preset_name = "sweater") {
-  const Preset p = preset(preset_name);
-  SwatchSpec s;
-  s.pattern = parse_pattern(pattern);
-  s.courses = 6;
-  s.wales = 8;
-  s.loop_width_m = p.loop_width_m;
-  s.loop_height_m = p.loop_height_m;
-  s.yarn_radius_m = p.yarn_radius_m;
-  return s;
+  return preset_swatch(preset_name, pattern, 6, 8);
 }
 
 TEST(Swatch, LayoutIsNonDegenerateForEveryPatternAndPreset) {
