@@ -60,12 +60,36 @@ Mat<N> project_psd(const Mat<N>& h) {
   return eig.eigenvectors() * d.asDiagonal() * eig.eigenvectors().transpose();
 }
 
-template <int N, class Params>
+// A term whose energy depends on its N local DoFs only through R linear
+// combinations z = J q (differences of positions, material lengths) has
+// H = Jᵀ F J with F the R×R Hessian in z. Projecting F instead of H
+// (H⁺ = Jᵀ F⁺ J, F = G J H Jᵀ G with G = (J Jᵀ)⁻¹) gives a PSD matrix that
+// equals H wherever F is PSD, at the cost of an R×R eigendecomposition.
+template <int N, int R>
+struct Reduction {
+  Eigen::Matrix<double, R, N> J;
+  Eigen::Matrix<double, R, R> G;
+  explicit Reduction(const Eigen::Matrix<double, R, N>& j)
+      : J(j), G((j * j.transpose()).inverse()) {}
+  Mat<N> project(const Mat<N>& h) const {
+    const Mat<R> f = G * (J * h * J.transpose()) * G;
+    const Mat<R> fs = 0.5 * (f + f.transpose());
+    return J.transpose() * project_psd<R>(fs) * J;
+  }
+};
+
+template <int N, class Params, int R = N>
 class StencilTerm final : public EnergyTerm {
  public:
   using Fn = LocalEnergy<N> (*)(const Vec<N>&, const Params&, Need);
 
   StencilTerm(std::string name, Fn fn) : name_(std::move(name)), fn_(fn) {}
+  StencilTerm(std::string name, Fn fn, const Eigen::Matrix<double, R, N>& reduction)
+      : name_(std::move(name)), fn_(fn), reduction_(std::make_shared<Reduction<N, R>>(reduction)) {}
+
+  Mat<N> projected(const Mat<N>& h) const {
+    return reduction_ ? reduction_->project(h) : project_psd<N>(h);
+  }
 
   void add(const std::array<int, N>& full, const Params& p) {
     full_.push_back(full);
@@ -128,7 +152,7 @@ class StencilTerm final : public EnergyTerm {
           for (int k = 0; k < N; ++k)
             if (free_[i][k] >= 0) local_g[free_[i][k]] += e.gradient[k];
         if (want_h) {
-          const Mat<N> h = project ? project_psd<N>(e.hessian) : e.hessian;
+          const Mat<N> h = project ? projected(e.hessian) : e.hessian;
           const int* off = &offsets_[static_cast<size_t>(i) * N * N];
           for (int a = 0; a < N; ++a)
             for (int b = 0; b < N; ++b)
@@ -158,7 +182,7 @@ class StencilTerm final : public EnergyTerm {
       if (!any) continue;
       for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
       const LocalEnergy<N> e = fn_(q, params_[i], Need::Hessian);
-      const Vec<N> hd = (project ? project_psd<N>(e.hessian) : e.hessian) * d;
+      const Vec<N> hd = (project ? projected(e.hessian) : e.hessian) * d;
       for (int k = 0; k < N; ++k)
         if (free_[i][k] >= 0) out[free_[i][k]] += hd[k];
     }
@@ -171,6 +195,7 @@ class StencilTerm final : public EnergyTerm {
   std::vector<Params> params_;
   std::vector<std::array<int, N>> free_;
   std::vector<int> offsets_;
+  std::shared_ptr<const Reduction<N, R>> reduction_;
 };
 
 }  // namespace knitcal

@@ -18,6 +18,46 @@ std::array<int, 8> segment_stencil(const Segment& s) {
 
 }  // namespace
 
+// The reductions of energy_term.hpp: stretch sees (x_b − x_a, s_b − s_a);
+// bending (x_b − x_a, x_c − x_b, s_c − s_a); wrapping (x1 − x0, x4 − x0, x1 − x3).
+Eigen::Matrix<double, 4, 8> stretch_reduction() {
+  Eigen::Matrix<double, 4, 8> j = Eigen::Matrix<double, 4, 8>::Zero();
+  for (int k = 0; k < 3; ++k) {
+    j(k, k) = -1;
+    j(k, 4 + k) = 1;
+  }
+  j(3, 3) = -1;
+  j(3, 7) = 1;
+  return j;
+}
+
+Eigen::Matrix<double, 7, 11> bending_reduction() {
+  Eigen::Matrix<double, 7, 11> j = Eigen::Matrix<double, 7, 11>::Zero();
+  for (int k = 0; k < 3; ++k) {
+    j(k, k) = -1;      // e1 = x_b − x_a
+    j(k, 4 + k) = 1;
+    j(3 + k, 4 + k) = -1;  // e2 = x_c − x_b
+    j(3 + k, 7 + k) = 1;
+  }
+  j(6, 3) = -1;  // Δu = s_c − s_a
+  j(6, 10) = 1;
+  return j;
+}
+
+Eigen::Matrix<double, 9, 12> wrapping_reduction() {
+  Eigen::Matrix<double, 9, 12> j = Eigen::Matrix<double, 9, 12>::Zero();
+  for (int k = 0; k < 3; ++k) {
+    j(k, k) = -1;  // E = x1 − x0
+    j(k, 3 + k) = 1;
+    j(3 + k, k) = -1;  // a = x4 − x0
+    j(3 + k, 6 + k) = 1;
+    j(6 + k, 3 + k) = 1;  // c = x1 − x3
+    j(6 + k, 9 + k) = -1;
+  }
+  return j;
+}
+
+
 void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
   const Topology& t = m.swatch.topology;
   const Material& mat = m.material;
@@ -29,7 +69,7 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
   for (const Segment& s : t.segments) m.segment_stencils.push_back(segment_stencil(s));
 
   if (fx.stretch) {
-    auto term = std::make_unique<StretchTerm>("stretch", &energies::stretch);
+    auto term = std::make_unique<StretchTerm>("stretch", &energies::stretch, stretch_reduction());
     const energies::StretchParams p{mat.youngs_modulus_Pa * M_PI * radius * radius};
     for (const auto& st : m.segment_stencils) term->add(st, p);
     m.terms.push_back(std::move(term));
@@ -41,7 +81,7 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
     m.terms.push_back(std::move(term));
   }
   if (fx.bending) {
-    auto term = std::make_unique<BendingTerm>("bending", &energies::bending);
+    auto term = std::make_unique<BendingTerm>("bending", &energies::bending, bending_reduction());
     const energies::BendingParams p{mat.bending_stiffness_N_m2, fx.jamming,
                                     mat.jamming_angle_rad, mat.jamming_factor};
     for (const YarnPass& pass : t.passes)
@@ -55,7 +95,7 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
     m.terms.push_back(std::move(term));
   }
   if (fx.wrapping) {
-    auto term = std::make_unique<WrappingTerm>("wrapping", &energies::wrapping);
+    auto term = std::make_unique<WrappingTerm>("wrapping", &energies::wrapping, wrapping_reduction());
     for (const WrappingPair& w : wrapping_pairs(m.swatch)) {
       energies::WrappingParams p;
       p.k_w = mat.wrapping_stiffness_N;

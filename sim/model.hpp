@@ -22,10 +22,10 @@
 
 namespace knitcal {
 
-using StretchTerm = StencilTerm<8, energies::StretchParams>;
+using StretchTerm = StencilTerm<8, energies::StretchParams, 4>;
 using GravityTerm = StencilTerm<8, energies::GravityParams>;
-using BendingTerm = StencilTerm<11, energies::BendingParams>;
-using WrappingTerm = StencilTerm<12, energies::WrappingParams>;
+using BendingTerm = StencilTerm<11, energies::BendingParams, 7>;
+using WrappingTerm = StencilTerm<12, energies::WrappingParams, 9>;
 using StitchLengthTerm = StencilTerm<2, energies::StitchLengthParams>;
 using LoopContactTerm = StencilTerm<2, energies::LoopContactParams>;
 using FrictionTerm = StencilTerm<1, energies::FrictionParams>;
@@ -47,6 +47,12 @@ struct Model {
     return term_name != "friction" && term_name != "gravity";
   }
 };
+
+// The linear maps through which stretch, bending and wrapping see their local
+// DoFs (energy_term.hpp, Reduction): exposed for tests.
+Eigen::Matrix<double, 4, 8> stretch_reduction();
+Eigen::Matrix<double, 7, 11> bending_reduction();
+Eigen::Matrix<double, 9, 12> wrapping_reduction();
 
 // Builds the model. Yarn stretch uses k_s = Y π R²; loop contact acts on
 // every non-contact segment with d = min(2R, its layout material length), so
