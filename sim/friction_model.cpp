@@ -63,7 +63,7 @@ std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd
     }
   }
   if (model.effects.wrapping) {
-    for (const WrappingPair& w : wrapping_pairs(model.swatch)) {
+    for (const WrappingPair& w : model.wrapping) {
       energies::WrappingParams p;
       p.k_w = m.wrapping_stiffness_N;
       p.rest_length = w.rest_length;

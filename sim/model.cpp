@@ -96,7 +96,7 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
   }
   if (fx.wrapping) {
     auto term = std::make_unique<WrappingTerm>("wrapping", &energies::wrapping, wrapping_reduction());
-    for (const WrappingPair& w : wrapping_pairs(m.swatch)) {
+    for (const WrappingPair& w : m.wrapping) {
       energies::WrappingParams p;
       p.k_w = mat.wrapping_stiffness_N;
       p.rest_length = w.rest_length;
@@ -150,6 +150,7 @@ Model build_model(const Swatch& swatch, const Material& material, const Effects&
   m.material = material;
   m.effects = effects;
   m.layout = DofLayout(swatch.topology, effects);
+  m.wrapping = wrapping_pairs(m.swatch);
   rebuild_terms(m, swatch.config);
   return m;
 }

@@ -38,6 +38,9 @@ struct Model {
   std::vector<std::unique_ptr<EnergyTerm>> terms;
   // Typed views of the families that later stages update (null when off).
   FrictionTerm* friction = nullptr;
+  // The wrapping pairs of the swatch (with their rest-angle signs), computed
+  // once from the layout.
+  std::vector<WrappingPair> wrapping;
   // [x_a(3), s_a, x_b(3), s_b] full indices of every pass segment (mass matrix).
   std::vector<std::array<int, 8>> segment_stencils;
 

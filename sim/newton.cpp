@@ -82,13 +82,15 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     t0 = Clock::now();
     double shift = 0;
     auto solve_shifted = [&](double max_relative_shift) {
+      shift = 0;
+      bool ok = solver.factorize(*H) && solver.solve(-g, dq) && dq.dot(g) < 0;
+      if (ok) return true;
+      // Only a failed factorisation needs the diagonal's scale.
       double diag_scale = 0;
       for (int k = 0; k < H->outerSize(); ++k)
         for (Eigen::SparseMatrix<double>::InnerIterator e(*H, k); e; ++e)
           if (e.row() == e.col()) diag_scale = std::max(diag_scale, std::abs(e.value()));
       if (diag_scale == 0) diag_scale = 1.0;
-      shift = 0;
-      bool ok = solver.factorize(*H) && solver.solve(-g, dq) && dq.dot(g) < 0;
       while (!ok) {
         shift = shift == 0 ? 1e-10 * diag_scale : shift * 100;
         if (shift > max_relative_shift * diag_scale) return false;
