@@ -20,10 +20,15 @@ find_package(CLI11 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_package(GSL REQUIRED)
+find_package(Ceres REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-deprecated-copy)
 
 add_subdirectory(sim)
+add_subdirectory(protocols)
+add_subdirectory(fit)
+add_subdirectory(reports)
 add_subdirectory(apps)
 
 if(KNITCAL_BUILD_TESTS)

@@ -71,6 +71,7 @@ void register_bench(CLI::App& app) {
   step->add_option("--linear-solver", *solver, "auto, cholesky or pcg");
   step->add_option("--projection", *projection, "PSD projection of term Hessians: adaptive, always, never");
   step->add_flag("--json", *json, "one JSON object per size and scheme on stdout");
+  register_bench_protocols(*bench);
   bench->require_subcommand(1);
   step->callback([=] {
     set_selected([=] {

@@ -10,6 +10,9 @@ namespace knitcal::app {
 void register_swatch(CLI::App& app);
 void register_simulate(CLI::App& app);
 void register_bench(CLI::App& app);
+void register_run(CLI::App& app);
+// `knitcal bench protocols` (apps/bench_protocols_command.cpp).
+void register_bench_protocols(CLI::App& bench);
 
 void set_selected(std::function<int()> body);
 int run_selected();

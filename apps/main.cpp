@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   knitcal::app::register_swatch(app);
   knitcal::app::register_simulate(app);
   knitcal::app::register_bench(app);
+  knitcal::app::register_run(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -127,6 +127,14 @@ const Eigen::SparseMatrix<double>& Assembler::assemble_mass(const Eigen::VectorX
 
 namespace knitcal {
 
+Eigen::VectorXd Assembler::full_gradient(const Eigen::VectorXd& config,
+                                         const std::function<bool(const std::string&)>& only) const {
+  Eigen::VectorXd full = Eigen::VectorXd::Zero(config.size());
+  for (const auto& term : model_.terms)
+    if (!only || only(term->name())) term->add_full_gradient(config, full);
+  return full;
+}
+
 Eigen::VectorXd Assembler::hessian_product(const Eigen::VectorXd& config,
                                            const Eigen::VectorXd& direction, bool project_psd,
                                            const std::function<bool(const std::string&)>& only) const {

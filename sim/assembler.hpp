@@ -32,6 +32,11 @@ class Assembler {
   AssemblyResult assemble(const Eigen::VectorXd& config, Need need, Eigen::VectorXd* gradient,
                           bool project_psd = false,
                           const std::function<bool(const std::string&)>& only = {});
+  // ∂V/∂(every configuration entry), size of the configuration; `only` as
+  // in assemble(). The entries of prescribed DoFs are the forces a clamp
+  // applies to hold them (reactions).
+  Eigen::VectorXd full_gradient(const Eigen::VectorXd& config,
+                                const std::function<bool(const std::string&)>& only = {}) const;
   // The Hessian from the last assemble() with Need::Hessian (lower triangle).
   const Eigen::SparseMatrix<double>& hessian() const { return hessian_; }
   // (∇²V · direction) on the free rows, `direction` over the full

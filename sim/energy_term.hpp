@@ -48,6 +48,10 @@ class EnergyTerm {
   // free DoFs to moving clamps.
   virtual void hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
                                Eigen::VectorXd& out, bool project_psd) const = 0;
+  // Adds the gradient with respect to EVERY configuration entry (free,
+  // prescribed and fixed) to `full` (size of the configuration): the
+  // internal forces on clamped DoFs, from which protocols read reactions.
+  virtual void add_full_gradient(const Eigen::VectorXd& config, Eigen::VectorXd& full) const = 0;
 };
 
 // Projects a symmetric matrix onto the PSD cone (clamps negative eigenvalues).
@@ -168,6 +172,15 @@ class StencilTerm final : public EnergyTerm {
       }
     }
     return total;
+  }
+
+  void add_full_gradient(const Eigen::VectorXd& config, Eigen::VectorXd& full) const override {
+    Vec<N> q;
+    for (size_t i = 0; i < full_.size(); ++i) {
+      for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
+      const LocalEnergy<N> e = fn_(q, params_[i], Need::Gradient);
+      for (int k = 0; k < N; ++k) full[full_[i][k]] += e.gradient[k];
+    }
   }
 
   void hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,

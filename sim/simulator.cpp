@@ -221,7 +221,7 @@ bool Simulator::try_step(double h, StepStats& stats) {
       return false;
     }
     layout.scatter(q, config);
-    if (!model_.friction) break;
+    if (!model_.friction || !options_.project_static_anchors) break;
     const AnchorUpdate u = project_anchors(model_, config, normal);
     stats.anchors_moved += u.moved;
     if (u.max_change <= options_.anchor_tolerance) break;
@@ -306,7 +306,7 @@ StepStats Simulator::solve_static() {
       return stats;
     }
     layout.scatter(q, config);
-    if (!model_.friction) break;
+    if (!model_.friction || !options_.project_static_anchors) break;
     const AnchorUpdate u = project_anchors(model_, config, normal);
     stats.anchors_moved += u.moved;
     if (u.max_change <= options_.anchor_tolerance) break;

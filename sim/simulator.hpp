@@ -33,6 +33,10 @@ struct SimulatorOptions {
   int static_max_iterations = 2000;
   int anchor_iterations = 1; // friction projections per step (>1: iterate to consistency)
   double anchor_tolerance = 1e-9;  // m, stop iterating anchors below this change
+  // Project the friction anchors after a static solve (false: the anchors
+  // stay where they are, the state "right after" a sudden change such as a
+  // clamp release, before any slip).
+  bool project_static_anchors = true;
   std::string validate() const;
 };
 

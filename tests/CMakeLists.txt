@@ -6,7 +6,7 @@ foreach(src ${KNITCAL_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE knitcal::sim GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE knitcal::sim knitcal::protocols knitcal::fit knitcal::reports GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     KNITCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     KNITCAL_BINARY_DIR="${PROJECT_BINARY_DIR}")

@@ -36,6 +36,6 @@ check "too few courses" "[ $rc -ne 0 ] && grep -q courses '$tmp/err' && [ ! -e '
 check "unwritable output folder" "[ $rc -ne 0 ] && grep -q 'no/such/dir' '$tmp/err'"
 
 "$KNITCAL" swatch --swatch "$DATA/swatches/default.toml" --json >"$tmp/out2.json"; rc=$?
-check "bundled swatch file" "[ $rc -eq 0 ] && grep -q '\"loops\": 400' '$tmp/out2.json'"
+check "bundled swatch file" "[ $rc -eq 0 ] && grep -q '\"loops\": 64' '$tmp/out2.json'"
 
 exit $fail

@@ -1,0 +1,106 @@
+// knitcal bench protocols: for each protocol, the curve and the time with the
+// effects the protocol declares against everything on, so a user sees that
+// dropping the irrelevant effects changes the curve by less than 1 % of its
+// maximum and what it saves.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+
+#include "apps/commands.hpp"
+#include "apps/common.hpp"
+#include "protocols/protocol.hpp"
+#include "sim/errors.hpp"
+
+namespace knitcal::app {
+
+namespace {
+
+struct Case {
+  std::string name;
+  std::vector<std::string> sets;
+};
+
+// Largest |y_a − y_b| over the samples both curves have at the same x (the
+// runs follow the same load path, so samples pair up), relative to max |y_b|.
+double curve_change(const Curve& a, const Curve& b, int* paired) {
+  double peak = 0, worst = 0;
+  *paired = 0;
+  for (double y : b.y) peak = std::max(peak, std::abs(y));
+  size_t j = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    while (j < b.size() && (b.x[j] != a.x[i] || b.branch[j] != a.branch[i]) && j < i + 8) ++j;
+    if (j < b.size() && b.x[j] == a.x[i] && b.branch[j] == a.branch[i]) {
+      worst = std::max(worst, std::abs(a.y[i] - b.y[j]));
+      ++*paired;
+      ++j;
+    } else {
+      j = std::min(i + 1, b.size());
+    }
+  }
+  return peak > 0 ? worst / peak : 0.0;
+}
+
+}  // namespace
+
+void register_bench_protocols(CLI::App& bench) {
+  auto* cmd = bench.add_subcommand(
+      "protocols", "each protocol with its own effects against all effects on: curve change and time ratio");
+  auto flags = std::make_shared<SwatchFlags>();
+  auto protocols = std::make_shared<std::string>("tensile,shear,bend,release");
+  auto load_steps = std::make_shared<int>(10);
+  flags->add_to(*cmd, false);
+  cmd->add_option("--protocols", *protocols, "comma list of tensile, shear, bend, release");
+  cmd->add_option("--load-steps", *load_steps, "load steps per leg");
+  cmd->callback([=] {
+    set_selected([=] {
+      SwatchFlags f = *flags;
+      if (!f.courses) f.courses = 6;
+      if (!f.wales) f.wales = 6;
+      const SwatchSpec spec = f.spec();
+      const Material material = f.material();
+      std::vector<Case> cases;
+      std::stringstream ss(*protocols);
+      for (std::string name; std::getline(ss, name, ',');) {
+        Case c{name, {"protocol=" + name, "load_steps=" + std::to_string(*load_steps)}};
+        if (name == "tensile") c.sets.push_back("max_force_N_per_m=5");
+        if (name == "release") {
+          c.sets.push_back("release_strain=0.3");
+          c.sets.push_back("recovery_s=0.1");
+          c.sets.push_back("hold_s=0.01");
+        }
+        if (name == "bend" && spec.courses > 5) c.sets.push_back("max_curvature_per_m=150");
+        parse_protocol(name, "--protocols", "protocols");
+        cases.push_back(c);
+      }
+      if (!flags->json)
+        std::printf("%-9s %-58s %9s %9s %7s %12s\n", "protocol", "effects (declared)", "time_s", "all_on_s", "ratio",
+                    "curve_change");
+      for (const Case& c : cases) {
+        ProtocolOptions o;
+        for (const std::string& s : c.sets) set_protocol_option(o, s);
+        const Effects declared = protocol_effects(o);
+        const ProtocolResult a = run_protocol(spec, material, declared, o);
+        Effects all = Effects::all();
+        ProtocolOptions o_all = o;
+        const ProtocolResult b = run_protocol(spec, material, all, o_all);
+        int paired = 0;
+        const double change = curve_change(a.curve, b.curve, &paired);
+        if (flags->json)
+          std::printf("{\"protocol\": \"%s\", \"effects\": \"%s\", \"time_s\": %.4g, \"all_effects_time_s\": %.4g, "
+                      "\"time_ratio\": %.4g, \"curve_change_of_max\": %.4g, \"paired_samples\": %d, "
+                      "\"complete\": %s}\n",
+                      c.name.c_str(), declared.to_string().c_str(), a.wall_s, b.wall_s, b.wall_s / a.wall_s, change,
+                      paired, a.complete && b.complete ? "true" : "false");
+        else
+          std::printf("%-9s %-58s %9.2f %9.2f %7.2f %11.2f%%\n", c.name.c_str(), declared.to_string().c_str(),
+                      a.wall_s, b.wall_s, b.wall_s / a.wall_s, 100 * change);
+        std::fflush(stdout);
+      }
+      return 0;
+    });
+  });
+}
+
+}  // namespace knitcal::app

@@ -1,0 +1,130 @@
+// knitcal run PROTOCOL: a swatch lab protocol (tensile, shear, bend,
+// release, relax) to an HDF5 result, a CSV curve and a JSON summary.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "apps/commands.hpp"
+#include "apps/common.hpp"
+#include "protocols/protocol.hpp"
+#include "sim/errors.hpp"
+
+namespace knitcal::app {
+
+namespace {
+
+struct RunFlags {
+  std::string protocol;
+  std::optional<std::string> direction, config_file, rate;
+  std::vector<std::string> sets;
+  std::string output, csv, loop_shape_out;
+};
+
+// Progress on stderr at most every 2 s, with an estimate of the time left.
+ProtocolProgress stderr_progress(const std::string& name) {
+  using Clock = std::chrono::steady_clock;
+  auto t0 = std::make_shared<Clock::time_point>(Clock::now());
+  auto last = std::make_shared<Clock::time_point>(Clock::now());
+  return [=](double fraction, const std::string& message) {
+    const auto now = Clock::now();
+    if (std::chrono::duration<double>(now - *last).count() < 2.0 || fraction >= 1.0) return;
+    *last = now;
+    const double elapsed = std::chrono::duration<double>(now - *t0).count();
+    if (fraction > 0.02)
+      std::fprintf(stderr, "run %s: %s, %.0f%% done, %.0f s elapsed, about %.0f s left\n", name.c_str(),
+                   message.c_str(), 100 * fraction, elapsed, elapsed * (1 - fraction) / fraction);
+    else
+      std::fprintf(stderr, "run %s: %s, %.0f s elapsed\n", name.c_str(), message.c_str(), elapsed);
+  };
+}
+
+}  // namespace
+
+void register_run(CLI::App& app) {
+  auto* cmd = app.add_subcommand("run", "run a swatch protocol: tensile, shear, bend, release or relax");
+  auto flags = std::make_shared<SwatchFlags>();
+  auto run = std::make_shared<RunFlags>();
+  cmd->add_option("protocol", run->protocol, "tensile, shear, bend, release or relax")->required();
+  flags->add_to(*cmd);
+  cmd->add_option("--direction", run->direction, "course or wale (tensile, shear, bend, release)");
+  cmd->add_option("--config", run->config_file, "protocol TOML file with a [protocol] table");
+  cmd->add_option("--set", run->sets, "override a protocol option: key=value (repeatable)");
+  cmd->add_option("--rate", run->rate, "run dynamically at this rate (strain/s, deg/s or 1/m/s)");
+  cmd->add_option("-o,--output", run->output, "output HDF5 file");
+  cmd->add_option("--csv", run->csv, "write the curve as CSV with unit-named columns");
+  cmd->add_option("--loop-shape-out", run->loop_shape_out,
+                  "relax: write the measured loop shape (a file the swatch builder accepts)");
+  cmd->callback([flags, run] {
+    set_selected([flags, run] {
+      ProtocolOptions o;
+      if (run->config_file) o = load_protocol_file(*run->config_file);
+      o.kind = parse_protocol(run->protocol, "knitcal run", "protocol");  // the command names the protocol
+      if (run->direction) o.direction = parse_direction(*run->direction, "--direction", "direction");
+      if (run->rate) set_protocol_option(o, "rate=" + *run->rate);
+      for (const std::string& s : run->sets) set_protocol_option(o, s);
+      if (const std::string problem = o.validate(); !problem.empty())
+        throw ConfigError("knitcal run", problem.substr(0, problem.find(':')), "",
+                          problem.substr(problem.find(':') + 2));
+      if (!run->loop_shape_out.empty() && o.kind != ProtocolKind::Relax)
+        throw ConfigError("--loop-shape-out", "loop_shape_out", run->loop_shape_out,
+                          "only the relax protocol measures a loop shape");
+      // Check that outputs can be written before the run, not after.
+      for (const std::string& path : {run->output, run->csv, run->loop_shape_out}) {
+        if (path.empty()) continue;
+        const std::filesystem::path dir = std::filesystem::absolute(path).parent_path();
+        if (!std::filesystem::is_directory(dir))
+          throw InputError(path + ": cannot write: folder " + dir.string() + " does not exist");
+      }
+      const SwatchSpec spec = flags->spec();
+      const Material material = flags->material();
+      const Effects effects = flags->effects(protocol_effects(o));
+      const ProtocolResult r = run_protocol(spec, material, effects, o, stderr_progress(run->protocol));
+      std::string command = "run " + run->protocol;
+      if (!run->output.empty()) write_protocol_result(run->output, r, command);
+      if (!run->csv.empty() && !r.curve.empty()) write_curve_csv(run->csv, r.curve);
+      if (!run->loop_shape_out.empty() && r.relax) {
+        const std::string tmp = run->loop_shape_out + ".tmp";
+        {
+          std::ofstream out(tmp);
+          out << "# Loop shape measured by knitcal run relax (" << spec.pattern.name() << ")\n"
+              << loop_shape_to_toml(r.relax->shape);
+          if (!out) throw InputError(run->loop_shape_out + ": cannot write");
+        }
+        std::filesystem::rename(tmp, run->loop_shape_out);
+      }
+      if (flags->json) {
+        std::cout << protocol_json(r) << "\n";
+      } else {
+        std::printf("%s%s: %d load steps, %d Newton iterations, %d failed solves, %.2f s\n", run->protocol.c_str(),
+                    o.kind == ProtocolKind::Relax ? "" : (" (" + to_string(o.direction) + ")").c_str(),
+                    r.load_steps, r.newton_iterations, r.failed_solves, r.wall_s);
+        std::printf("effects: %s\n", r.effects.to_string().c_str());
+        if (!r.kes.empty()) std::printf("%s", kes_table_text(r.kes).c_str());
+        if (r.release)
+          std::printf("residual strain at release %.4f, after recovery %.4f; mean sliding %.3g mm\n",
+                      r.release->residual_strain_at_release, r.release->residual_strain_after_recovery,
+                      1e3 * r.release->mean_sliding_m);
+        if (r.relax)
+          std::printf("loop width %.4f mm, height %.4f mm; shrinkage %+.4f across, %+.4f along\n",
+                      1e3 * r.relax->loop_width_m, 1e3 * r.relax->loop_height_m, r.relax->width_shrinkage,
+                      r.relax->height_shrinkage);
+        if (r.regimes)
+          std::printf("regimes: breaks at strain %.4f and %.4f; slopes %.4g, %.4g, %.4g N/m\n", r.regimes->breaks[0],
+                      r.regimes->breaks[1], r.regimes->slopes[0], r.regimes->slopes[1], r.regimes->slopes[2]);
+        if (!run->output.empty()) std::printf("wrote %s\n", run->output.c_str());
+      }
+      if (!r.complete) {
+        std::fprintf(stderr, "knitcal: run %s incomplete: %s%s\n", run->protocol.c_str(), r.stop_reason.c_str(),
+                     run->output.empty() ? "" : " (the partial curve is in the output, marked incomplete)");
+        return 4;
+      }
+      return 0;
+    });
+  });
+}
+
+}  // namespace knitcal::app

@@ -1,0 +1,786 @@
+// The protocol runner: clamps, mounting at zero force, load paths with load
+// step halving, reactions from the internal forces on clamped DoFs, and the
+// release and relax procedures (PROTOCOLS.md).
+#include "protocols/protocol.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+#include "sim/configuration.hpp"
+#include "sim/errors.hpp"
+#include "sim/rest_shape.hpp"
+#include "sim/scenes.hpp"
+#include "sim/swatch.hpp"
+
+namespace knitcal {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// The loops' nodes of a set of courses or wales.
+std::vector<int> loop_nodes(const Topology& t, const std::vector<int>& loops) {
+  std::vector<int> out;
+  for (int l : loops)
+    for (int k : t.loops[l].head) out.push_back(k);
+  return out;
+}
+
+// A swatch in the rig: the model, its simulator, the two clamps and the
+// reference (mount) state.
+struct Rig {
+  Model model;
+  std::unique_ptr<Simulator> sim;
+  ProtocolOptions options;
+  int axis = 1;       // pull axis: 0 = x (course direction), 1 = y (wale direction)
+  int trans = 0;      // in-plane transverse axis
+  std::vector<int> clamp_a, clamp_b;  // fixed and moving clamp nodes
+  Eigen::VectorXd mount;              // configuration at the (zero-force) mount
+  double gauge = 0;                   // distance between the clamps' centroids along axis, m
+  double width = 0;                   // clamp width, m
+  std::vector<double> weight;         // per node: position between the clamps (0 at A, 1 at B)
+  int solves = 0, newton = 0, failed = 0;
+
+  double mean_axis(const std::vector<int>& nodes, const Eigen::VectorXd& c, int ax) const {
+    double m = 0;
+    for (int n : nodes) m += c[x_index(n) + ax];
+    return m / static_cast<double>(nodes.size());
+  }
+
+  // Reaction per unit clamp width on clamp B along `ax` (N/m): the force
+  // the clamp exerts to hold its DoFs, Σ ∂V/∂x over its nodes.
+  double reaction(int ax) const {
+    const Eigen::VectorXd g = sim->assembler().full_gradient(sim->config);
+    double f = 0;
+    for (int n : clamp_b) f += g[x_index(n) + ax];
+    return f / width;
+  }
+
+  void set_reference() {
+    mount = sim->config;
+    gauge = mean_axis(clamp_b, mount, axis) - mean_axis(clamp_a, mount, axis);
+    const double a0 = mean_axis(clamp_a, mount, axis);
+    weight.assign(model.layout.num_nodes(), 0.0);
+    for (int n = 0; n < model.layout.num_nodes(); ++n)
+      weight[n] = std::clamp((mount[x_index(n) + axis] - a0) / gauge, 0.0, 1.0);
+  }
+
+  // Friction anchors (to restore a state exactly).
+  std::vector<double> anchors() const {
+    std::vector<double> a;
+    if (model.friction)
+      for (const auto& p : model.friction->params()) a.push_back(p.anchor);
+    return a;
+  }
+  void set_anchors(const std::vector<double>& a) {
+    if (!model.friction) return;
+    auto& ps = model.friction->params();
+    for (size_t i = 0; i < ps.size(); ++i) ps[i].anchor = a[i];
+  }
+
+  // Strain of clamp B relative to the mount.
+  double strain_b() const {
+    return (mean_axis(clamp_b, sim->config, axis) - mean_axis(clamp_b, mount, axis)) / gauge;
+  }
+};
+
+// A one-parameter load path: `place(p, config)` puts the prescribed DoFs
+// where parameter p wants them; `predict(p0, p1, config)` moves the free
+// nodes by the path's affine guess (quasi-static warm start).
+struct Path {
+  std::function<void(double, Eigen::VectorXd&)> place;
+  std::function<void(double, double, Eigen::VectorXd&)> predict;
+};
+
+class Driver {
+ public:
+  Driver(Rig& rig, Path path, double p0) : rig_(rig), path_(std::move(path)), p_(p0) {}
+  double p() const { return p_; }
+  void reset(double p) { p_ = p; }
+  std::string failure;
+
+  // Moves the path parameter to `target`, halving the increment when a
+  // solve fails. Returns false (config at the last converged state) when
+  // even the smallest increment fails.
+  bool advance_to(double target) {
+    double step = target - p_;
+    int halvings = 0;
+    while (p_ != target) {
+      const double next = std::abs(target - p_) <= std::abs(step) * (1 + 1e-12) ? target : p_ + step;
+      const Eigen::VectorXd saved = rig_.sim->config;
+      bool ok = false;
+      if (rig_.options.rate) {
+        ok = dynamic_move(next);
+      } else {
+        if (path_.predict) path_.predict(p_, next, rig_.sim->config);
+        path_.place(next, rig_.sim->config);
+        const StepStats st = rig_.sim->solve_static();
+        ++rig_.solves;
+        rig_.newton += st.newton_iterations;
+        ok = st.converged && rig_.sim->config.allFinite();
+        if (!ok) failure = "static solve did not converge (residual " + std::to_string(st.residual) + ")";
+      }
+      if (ok) {
+        p_ = next;
+        continue;
+      }
+      rig_.sim->config = saved;
+      rig_.sim->velocity.setZero();
+      ++rig_.failed;
+      if (++halvings > rig_.options.max_halvings) return false;
+      step /= 2;
+    }
+    return true;
+  }
+
+ private:
+  // Dynamic: the prescribed DoFs move at constant velocity to their place
+  // at `next`, at the protocol's rate (path units per second).
+  bool dynamic_move(double next) {
+    Simulator& sim = *rig_.sim;
+    const double duration = std::abs(next - p_) / *rig_.options.rate;
+    Eigen::VectorXd target = sim.config;
+    path_.place(next, target);
+    const DofLayout& layout = rig_.model.layout;
+    for (int i = 0; i < layout.full_size(); ++i)
+      if (layout.kind(i) == DofKind::Prescribed) sim.velocity[i] = (target[i] - sim.config[i]) / duration;
+    try {
+      double left = duration;
+      while (left > 1e-12 * duration) {
+        const double saved = sim.options().time_step;
+        sim.options().time_step = std::min(saved, left);
+        const double t0 = sim.time;
+        const StepStats st = sim.step();
+        sim.options().time_step = saved;
+        ++rig_.solves;
+        rig_.newton += st.newton_iterations;
+        left -= sim.time - t0;
+      }
+    } catch (const NumericalError& e) {
+      failure = e.what();
+      return false;
+    }
+    // Land exactly on the path and stop the clamps.
+    for (int i = 0; i < layout.full_size(); ++i)
+      if (layout.kind(i) == DofKind::Prescribed) {
+        sim.config[i] = target[i];
+        sim.velocity[i] = 0;
+      }
+    return sim.config.allFinite();
+  }
+
+  Rig& rig_;
+  Path path_;
+  double p_;
+};
+
+// Clamp B moved along the pull axis by p·gauge (p = strain).
+Path stretch_path(Rig& rig) {
+  Path path;
+  path.place = [&rig](double p, Eigen::VectorXd& c) {
+    for (int n : rig.clamp_b)
+      for (int d = 0; d < 3; ++d) c[x_index(n) + d] = rig.mount[x_index(n) + d];
+    for (int n : rig.clamp_b) c[x_index(n) + rig.axis] += p * rig.gauge;
+    for (int n : rig.clamp_a)
+      for (int d = 0; d < 3; ++d) c[x_index(n) + d] = rig.mount[x_index(n) + d];
+  };
+  path.predict = [&rig](double p0, double p1, Eigen::VectorXd& c) {
+    const double dx = (p1 - p0) * rig.gauge;
+    for (int n = 0; n < rig.model.layout.num_nodes(); ++n) c[x_index(n) + rig.axis] += rig.weight[n] * dx;
+  };
+  return path;
+}
+
+// Loops along the pull between and including the clamps, and their pitch.
+int loops_along(const SwatchSpec& spec, const ProtocolOptions& o) {
+  return o.direction == Direction::Wale ? spec.courses : spec.wales;
+}
+double pitch_along(const SwatchSpec& spec, const ProtocolOptions& o) {
+  return o.direction == Direction::Wale ? spec.loop_height_m : spec.loop_width_m;
+}
+
+// Rows (or columns) of loops each clamp grips: one, except for bending,
+// where the clamps grip everything outside a central gauge of gauge_m (KES-FB2
+// bends 1 cm), so that any swatch can be bent to the KES curvatures.
+int clamp_depth(const SwatchSpec& spec, const ProtocolOptions& o) {
+  if (o.kind != ProtocolKind::Bend) return 1;
+  // The clamps' inner rows are (along − 2·depth + 1) pitches apart.
+  const int along = loops_along(spec, o);
+  const double rows = o.bend_gauge_m / pitch_along(spec, o);
+  const int depth = static_cast<int>(std::lround((along + 1 - rows) / 2));
+  return std::clamp(depth, 1, std::max(1, (along - 1) / 2));
+}
+
+std::unique_ptr<Rig> make_rig(const SwatchSpec& spec, const Material& material, const Effects& effects,
+                              const ProtocolOptions& options) {
+  auto rig = std::make_unique<Rig>();
+  rig->options = options;
+  rig->model = build_model(build_swatch(spec), material, effects);
+  const Topology& t = rig->model.topology();
+  rig->axis = options.direction == Direction::Wale ? 1 : 0;
+  rig->trans = 1 - rig->axis;
+  std::vector<int> la, lb;
+  const int depth = clamp_depth(spec, options);
+  if (options.direction == Direction::Wale) {
+    for (int k = 0; k < depth; ++k)
+      for (int w = 0; w < t.wales; ++w) {
+        la.push_back(t.loop_index(k, w));
+        lb.push_back(t.loop_index(t.courses - 1 - k, w));
+      }
+    rig->width = t.wales * spec.loop_width_m;
+  } else {
+    for (int k = 0; k < depth; ++k)
+      for (int c = 0; c < t.courses; ++c) {
+        la.push_back(t.loop_index(c, k));
+        lb.push_back(t.loop_index(c, t.wales - 1 - k));
+      }
+    rig->width = t.courses * spec.loop_height_m;
+  }
+  rig->clamp_a = loop_nodes(t, la);
+  rig->clamp_b = loop_nodes(t, lb);
+  rig->model.layout.prescribe_nodes(rig->clamp_a);
+  rig->model.layout.prescribe_nodes(rig->clamp_b);
+  SimulatorOptions so;
+  so.time_step = options.time_step_s;
+  so.anchor_iterations = options.anchor_iterations;
+  so.newton.tolerance = options.tolerance;
+  so.newton.max_iterations = options.max_newton;
+  so.newton.force_scale = characteristic_force(rig->model);
+  so.static_max_iterations = 2000;  // the mount solve travels far from the layout
+  rig->sim = std::make_unique<Simulator>(rig->model, so);
+  rig->sim->layout_changed();
+  return rig;
+}
+
+// Mounts the swatch: equilibrium with the clamps at their layout places,
+// then clamp B moved along the pull axis until its reaction is zero (the
+// gauge length of a slack-free, unloaded specimen). Sets the reference.
+void mount(Rig& rig, double force_tolerance) {
+  const StepStats st = rig.sim->solve_static();
+  ++rig.solves;
+  rig.newton += st.newton_iterations;
+  if (!st.converged)
+    throw NumericalError("mounting the swatch: the static solve from the layout did not converge (residual " +
+                         std::to_string(st.residual) + " after " + std::to_string(st.newton_iterations) +
+                         " Newton iterations)");
+  rig.sim->options().static_max_iterations = rig.options.max_newton;
+  rig.set_reference();
+  double f0 = rig.reaction(rig.axis);
+  if (std::abs(f0) <= force_tolerance) return;
+  // Bracket the zero: step towards it by 2 % of the gauge at a time.
+  Driver d(rig, stretch_path(rig), 0.0);
+  const double dir = f0 > 0 ? -1.0 : 1.0;
+  double p0 = 0, p1 = 0, f1 = f0;
+  for (int i = 0; i < 15 && f1 * f0 > 0; ++i) {
+    p0 = p1;
+    f0 = f1;
+    p1 += dir * 0.02;
+    if (!d.advance_to(p1)) throw NumericalError("mounting the swatch at zero force: " + d.failure);
+    f1 = rig.reaction(rig.axis);
+    if (std::abs(f1) <= force_tolerance) {
+      rig.set_reference();
+      return;
+    }
+  }
+  if (f1 * f0 > 0)
+    throw NumericalError("mounting the swatch: no clamp position within 30 % of the layout gauge gives zero force");
+  // Secant with bisection safeguard (Illinois).
+  for (int i = 0; i < 12; ++i) {
+    double p = p1 - f1 * (p1 - p0) / (f1 - f0);
+    if (!(p > std::min(p0, p1) && p < std::max(p0, p1))) p = 0.5 * (p0 + p1);
+    if (!d.advance_to(p)) throw NumericalError("mounting the swatch at zero force: " + d.failure);
+    const double f = rig.reaction(rig.axis);
+    if (std::abs(f) <= force_tolerance) break;
+    if (f * f1 < 0) {
+      p0 = p1;
+      f0 = f1;
+    } else {
+      f0 *= 0.5;
+    }
+    p1 = p;
+    f1 = f;
+  }
+  rig.set_reference();
+}
+
+void add_frame(ProtocolResult& r, const Rig& rig, const std::string& label, double x) {
+  if (r.options.frames <= 0) return;
+  r.frames.push_back(ProtocolFrame{label, x, rig.sim->config});
+}
+
+struct Progress {
+  ProtocolProgress fn;
+  void operator()(double f, const std::string& m) const {
+    if (fn) fn(std::clamp(f, 0.0, 1.0), m);
+  }
+};
+
+// Loads along the stretch path until the reaction reaches `target_force`
+// (steps aimed by the tangent so that about load_steps steps span the
+// force range, capped at max_strain / load_steps) or the strain reaches
+// `max_strain`. Records loading samples. Returns true when the force was
+// reached.
+bool load_to_force(Rig& rig, Driver& d, Curve& curve, double target_force, double max_strain,
+                   ProtocolResult& r, const Progress& progress, bool record) {
+  const int n = rig.options.load_steps;
+  // Steps of at most ε_ref / n with ε_ref = max(ε, max_strain / 10) (fine
+  // near zero, growing geometrically), and of at most F_target / n in force
+  // by the tangent: about n steps on the flat start, at least n/2 on the
+  // stiffening part of a J-shaped curve.
+  const double dp_floor = max_strain / (10.0 * n * 16);
+  double f = rig.reaction(rig.axis), p_prev = d.p(), f_prev = f;
+  if (record) curve.add(d.p(), f, Branch::Load);
+  while (true) {
+    const double slope = d.p() > p_prev ? (f - f_prev) / (d.p() - p_prev) : 0.0;
+    const double dp_max = std::max(d.p(), max_strain / 10) / n;
+    double dp = dp_max;
+    if (slope > 0) {
+      dp = std::clamp(target_force / n / slope, dp_floor, dp_max);
+      const double remaining = 1.005 * target_force - f;  // aim just past the target
+      if (slope * dp > remaining) dp = std::max(remaining / slope, dp_floor);
+    }
+    double next = std::min(d.p() + dp, max_strain);
+    const double p_before = d.p(), f_before = f;
+    const Eigen::VectorXd config_before = rig.sim->config;
+    const std::vector<double> anchors_before = rig.anchors();
+    // A step that overshoots the target force by more than 2 % is taken
+    // again, shortened by the secant through the overshoot.
+    for (int tries = 0;; ++tries) {
+      if (!d.advance_to(next)) {
+        r.complete = false;
+        r.stop_reason = "loading stopped at strain " + std::to_string(d.p()) + " (force " + std::to_string(f) +
+                        " N/m): " + d.failure;
+        return false;
+      }
+      f = rig.reaction(rig.axis);
+      if (!(f > target_force * 1.02) || tries >= 6 || !(f > f_before)) break;
+      const double shorter = p_before + (next - p_before) * std::max(0.1, (target_force - f_before) / (f - f_before));
+      rig.sim->config = config_before;
+      rig.set_anchors(anchors_before);
+      d.reset(p_before);
+      next = shorter;
+    }
+    p_prev = p_before;
+    f_prev = f_before;
+    ++r.load_steps;
+    if (!std::isfinite(f)) {
+      r.complete = false;
+      r.stop_reason = "the reaction force is not finite at strain " + std::to_string(d.p());
+      return false;
+    }
+    if (record) curve.add(d.p(), f, Branch::Load);
+    progress(0.5 * std::max(f / target_force, d.p() / max_strain), "loading");
+    if (f >= target_force) return true;
+    if (d.p() >= max_strain * (1 - 1e-12)) {
+      r.complete = false;
+      r.stop_reason = "the swatch did not reach the target force " + std::to_string(target_force) +
+                      " N/m: the force is " + std::to_string(f) + " N/m at max_strain " +
+                      std::to_string(max_strain) + " (raise max_strain or lower max_force_N_per_m)";
+      return false;
+    }
+  }
+}
+
+double mean_sliding(const Rig& rig, const Eigen::VectorXd& from) {
+  const DofLayout& layout = rig.model.layout;
+  double sum = 0;
+  int count = 0;
+  for (int n = 0; n < layout.num_nodes(); ++n)
+    for (int slot = 0; slot < 2; ++slot) {
+      const int i = arc_index(n, slot);
+      if (!layout.is_dof(i)) continue;
+      sum += std::abs(rig.sim->config[i] - from[i]);
+      ++count;
+    }
+  return count ? sum / count : 0.0;
+}
+
+// ---- protocols ------------------------------------------------------------
+
+void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
+  Driver d(rig, stretch_path(rig), 0.0);
+  r.curve.x_name = "strain";
+  r.curve.y_name = "force_N_per_m";
+  add_frame(r, rig, "start", 0.0);
+  const bool reached = load_to_force(rig, d, r.curve, rig.options.max_force_N_per_m, rig.options.max_strain, r,
+                                     progress, true);
+  add_frame(r, rig, "extreme", d.p());
+  if (!reached || !rig.options.unload) return;
+  // Unload through the loading strains in reverse, back to zero extension.
+  std::vector<double> strains(r.curve.x.begin(), r.curve.x.end() - 1);
+  const double top = d.p();
+  for (auto it = strains.rbegin(); it != strains.rend(); ++it) {
+    if (!d.advance_to(*it)) {
+      r.complete = false;
+      r.stop_reason = "unloading stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
+      break;
+    }
+    ++r.load_steps;
+    r.curve.add(d.p(), rig.reaction(rig.axis), Branch::Unload);
+    progress(0.5 + 0.5 * (1 - d.p() / top), "unloading");
+  }
+  add_frame(r, rig, "end", d.p());
+}
+
+void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
+  // Pre-tension normal to the shear, then hold the separation.
+  if (rig.options.pretension_N_per_m > 0) {
+    Driver pre(rig, stretch_path(rig), 0.0);
+    Curve ignored;
+    if (!load_to_force(rig, pre, ignored, rig.options.pretension_N_per_m, rig.options.max_strain, r, {}, false)) {
+      r.stop_reason = "pre-tension: " + r.stop_reason;
+      return;
+    }
+  }
+  const Eigen::VectorXd base = rig.sim->config;
+  const double sep = rig.mean_axis(rig.clamp_b, base, rig.axis) - rig.mean_axis(rig.clamp_a, base, rig.axis);
+  const double a0 = rig.mean_axis(rig.clamp_a, base, rig.axis);
+  std::vector<double> w(rig.model.layout.num_nodes());
+  for (int n = 0; n < rig.model.layout.num_nodes(); ++n)
+    w[n] = std::clamp((base[x_index(n) + rig.axis] - a0) / sep, 0.0, 1.0);
+  const double deg = M_PI / 180;
+  Path path;
+  path.place = [&rig, base, sep, deg](double p, Eigen::VectorXd& c) {
+    for (int n : rig.clamp_b) {
+      for (int k = 0; k < 3; ++k) c[x_index(n) + k] = base[x_index(n) + k];
+      c[x_index(n) + rig.trans] += sep * std::tan(p * deg);
+    }
+  };
+  path.predict = [&rig, w, sep, deg](double p0, double p1, Eigen::VectorXd& c) {
+    const double dx = sep * (std::tan(p1 * deg) - std::tan(p0 * deg));
+    for (int n = 0; n < rig.model.layout.num_nodes(); ++n) c[x_index(n) + rig.trans] += w[n] * dx;
+  };
+  Driver d(rig, path, 0.0);
+  r.curve.x_name = "shear_angle_deg";
+  r.curve.y_name = "force_N_per_m";
+  add_frame(r, rig, "start", 0.0);
+  r.curve.add(0.0, rig.reaction(rig.trans), Branch::Load);
+  const double phi = rig.options.shear_angle_deg;
+  const int n = rig.options.load_steps;
+  const double legs[4][2] = {{0, phi}, {phi, 0}, {0, -phi}, {-phi, 0}};
+  for (int leg = 0; leg < 4; ++leg) {
+    const Branch b = (leg % 2 == 0) ? Branch::Load : Branch::Unload;
+    for (int i = 1; i <= n; ++i) {
+      const double p = legs[leg][0] + (legs[leg][1] - legs[leg][0]) * i / n;
+      if (!d.advance_to(p)) {
+        r.complete = false;
+        r.stop_reason = "shear stopped at " + std::to_string(d.p()) + " deg: " + d.failure;
+        return;
+      }
+      ++r.load_steps;
+      r.curve.add(p, rig.reaction(rig.trans), b);
+      progress((leg + double(i) / n) / 4, "shear");
+    }
+    if (leg == 0) add_frame(r, rig, "extreme", phi);
+  }
+  add_frame(r, rig, "end", 0.0);
+}
+
+// Bending: the free part between the clamps on an arc of constant
+// curvature κ in the (axis, z) plane through the mid-surface; each clamp a
+// rigid body attached tangentially at its inner edge (KES-FB2 clamps). The
+// moment per width is the generalised force conjugate to κ,
+// Σ_clamps ∂V/∂x · ∂x/∂κ, divided by the free length between the clamps'
+// inner edges and the width (for a uniformly bent strip V = ½ B κ² L w, so
+// dV/dκ = M L w).
+void run_bend(Rig& rig, ProtocolResult& r, const Progress& progress) {
+  const Eigen::VectorXd x0 = rig.sim->config;
+  const int ax = rig.axis;
+  const int nn = rig.model.layout.num_nodes();
+  double s_mid = 0, z_mid = 0;
+  for (int n = 0; n < nn; ++n) {
+    s_mid += x0[x_index(n) + ax];
+    z_mid += x0[x_index(n) + 2];
+  }
+  s_mid /= nn;
+  z_mid /= nn;
+  // Inner edge of a clamp: the mean s of its nodes nearest the free part
+  // (its innermost row of loops: the last / first `per_row` nodes).
+  auto inner_edge = [&](const std::vector<int>& clamp, bool upper) {
+    std::vector<double> ss;
+    for (int n : clamp) ss.push_back(x0[x_index(n) + ax] - s_mid);
+    std::sort(ss.begin(), ss.end());
+    const size_t row = 4 * static_cast<size_t>(ax == 1 ? rig.model.topology().wales : rig.model.topology().courses);
+    const size_t k = std::min(row, ss.size());
+    double m = 0;
+    for (size_t i = 0; i < k; ++i) m += upper ? ss[i] : ss[ss.size() - 1 - i];
+    return m / static_cast<double>(k);
+  };
+  const double e_a = inner_edge(rig.clamp_a, false), e_b = inner_edge(rig.clamp_b, true);
+  const double gauge = e_b - e_a;
+  // Point of the arc at arc length s from the mid-point, and d/dκ.
+  auto arc = [](double s, double k, double& p, double& q, double& dp, double& dq) {
+    const double a = k * s;
+    if (std::abs(a) < 1e-4) {  // series in κ
+      p = s - k * k * s * s * s / 6;
+      q = k * s * s / 2;
+      dp = -k * s * s * s / 3;
+      dq = s * s / 2 - k * k * s * s * s * s / 8;
+      return;
+    }
+    p = std::sin(a) / k;
+    q = (1 - std::cos(a)) / k;
+    dp = s * std::cos(a) / k - std::sin(a) / (k * k);
+    dq = s * std::sin(a) / k - (1 - std::cos(a)) / (k * k);
+  };
+  // Map of a point (s, z) attached at arc length e (the point's own s for
+  // the free part, the clamp's inner edge for a clamp): arc point at e plus
+  // the offset (s − e, z) in the frame (t, n) turned by κe; and d/dκ.
+  auto map = [&](double s, double z, double e, double k, double& so, double& zo, double& ds, double& dz) {
+    double p, q, dp, dq;
+    arc(e, k, p, q, dp, dq);
+    const double th = k * e, c = std::cos(th), sn = std::sin(th), off = s - e;
+    so = p + off * c - z * sn;
+    zo = q + off * sn + z * c;
+    // d/dκ of off·t + z·n = e (off·n − z·t), n = (−sin, cos), t = (cos, sin).
+    ds = dp + e * (-off * sn - z * c);
+    dz = dq + e * (off * c - z * sn);
+  };
+  std::vector<double> attach(nn);
+  for (int n = 0; n < nn; ++n) attach[n] = x0[x_index(n) + ax] - s_mid;
+  for (int n : rig.clamp_a) attach[n] = e_a;
+  for (int n : rig.clamp_b) attach[n] = e_b;
+  auto place_node = [&](int n, double k, Eigen::VectorXd& c) {
+    double so, zo, ds, dz;
+    map(x0[x_index(n) + ax] - s_mid, x0[x_index(n) + 2] - z_mid, attach[n], k, so, zo, ds, dz);
+    c[x_index(n) + ax] = s_mid + so;
+    c[x_index(n) + 2] = z_mid + zo;
+    c[x_index(n) + 1 - ax] = x0[x_index(n) + 1 - ax];
+  };
+  Path path;
+  path.place = [&](double k, Eigen::VectorXd& c) {
+    for (int n : rig.clamp_a) place_node(n, k, c);
+    for (int n : rig.clamp_b) place_node(n, k, c);
+  };
+  path.predict = [&](double k0, double k1, Eigen::VectorXd& c) {
+    Eigen::VectorXd a = x0, b = x0;
+    for (int n = 0; n < nn; ++n) {
+      place_node(n, k0, a);
+      place_node(n, k1, b);
+    }
+    for (int n = 0; n < nn; ++n)
+      for (int d = 0; d < 3; ++d) c[x_index(n) + d] += b[x_index(n) + d] - a[x_index(n) + d];
+  };
+  auto moment = [&](double k) {
+    const Eigen::VectorXd g = rig.sim->assembler().full_gradient(rig.sim->config);
+    double q = 0;
+    for (const auto* clamp : {&rig.clamp_a, &rig.clamp_b})
+      for (int n : *clamp) {
+        double so, zo, ds, dz;
+        map(x0[x_index(n) + ax] - s_mid, x0[x_index(n) + 2] - z_mid, attach[n], k, so, zo, ds, dz);
+        q += g[x_index(n) + ax] * ds + g[x_index(n) + 2] * dz;
+      }
+    return q / (gauge * rig.width);
+  };
+  Driver d(rig, path, 0.0);
+  r.curve.x_name = "curvature_per_m";
+  r.curve.y_name = "moment_N_m_per_m";
+  add_frame(r, rig, "start", 0.0);
+  r.curve.add(0.0, moment(0.0), Branch::Load);
+  const double kmax = rig.options.max_curvature_per_m;
+  const int n = rig.options.load_steps;
+  const double legs[4][2] = {{0, kmax}, {kmax, 0}, {0, -kmax}, {-kmax, 0}};
+  for (int leg = 0; leg < 4; ++leg) {
+    const Branch b = (leg % 2 == 0) ? Branch::Load : Branch::Unload;
+    for (int i = 1; i <= n; ++i) {
+      const double k = legs[leg][0] + (legs[leg][1] - legs[leg][0]) * i / n;
+      if (!d.advance_to(k)) {
+        r.complete = false;
+        r.stop_reason = "bending stopped at curvature " + std::to_string(d.p()) + " 1/m: " + d.failure;
+        return;
+      }
+      ++r.load_steps;
+      r.curve.add(k, moment(k), b);
+      progress((leg + double(i) / n) / 4, "bending");
+    }
+    if (leg == 0) add_frame(r, rig, "extreme", kmax);
+  }
+  add_frame(r, rig, "end", 0.0);
+}
+
+void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
+  if (!rig.model.effects.inertia)
+    throw ConfigError("--effects", "effects", rig.model.effects.to_string(),
+                      "the release protocol recovers dynamically and needs inertia");
+  Simulator& sim = *rig.sim;
+  auto free_clamp_b = [&] {
+    for (int node : rig.clamp_b)
+      for (int k = 0; k < kNodeStride; ++k)
+        if (rig.model.layout.kind(kNodeStride * node + k) == DofKind::Prescribed)
+          rig.model.layout.release(kNodeStride * node + k);
+    sim.layout_changed();
+    sim.velocity.setZero();
+  };
+  // The reference is the free specimen: clamp B released and the swatch
+  // relaxed (a knit is slack over a range of lengths, so "zero force" alone
+  // does not fix a length), then clamp B gripped again where it came to rest.
+  free_clamp_b();
+  sim.options().static_max_iterations = 2000;
+  if (!sim.solve_static().converged)
+    throw NumericalError("release: relaxing the specimen with one clamp free did not converge");
+  sim.options().static_max_iterations = rig.options.max_newton;
+  rig.model.layout.prescribe_nodes(rig.clamp_b);
+  sim.layout_changed();
+  rig.set_reference();
+  Driver d(rig, stretch_path(rig), 0.0);
+  r.curve.x_name = "strain";
+  r.curve.y_name = "force_N_per_m";
+  add_frame(r, rig, "start", 0.0);
+  r.curve.add(0.0, rig.reaction(rig.axis), Branch::Load);
+  const int n = rig.options.load_steps;
+  const double target = rig.options.release_strain;
+  for (int i = 1; i <= n; ++i) {
+    if (!d.advance_to(target * i / n)) {
+      r.complete = false;
+      r.stop_reason = "stretch stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
+      return;
+    }
+    ++r.load_steps;
+    r.curve.add(d.p(), rig.reaction(rig.axis), Branch::Load);
+    progress(0.4 * i / n, "stretch");
+  }
+  // Hold: dynamic, clamps at rest (friction anchors settle).
+  sim.velocity.setZero();
+  for (double t = 0; t < rig.options.hold_s - 1e-12;) {
+    const double t0 = sim.time;
+    sim.step();
+    t += sim.time - t0;
+  }
+  add_frame(r, rig, "extreme", d.p());
+  // Release clamp B: its DoFs become free; the state right after release is
+  // the static equilibrium with the friction anchors where they were.
+  free_clamp_b();
+  sim.options().project_static_anchors = false;
+  sim.options().static_max_iterations = 2000;
+  const StepStats st = sim.solve_static();
+  sim.options().project_static_anchors = true;
+  if (!st.converged) {
+    r.complete = false;
+    r.stop_reason = "the static solve right after release did not converge";
+    return;
+  }
+  ReleaseFigures rel;
+  rel.residual_strain_at_release = rig.strain_b();
+  rel.recovery.x_name = "time_s";
+  rel.recovery.y_name = "strain";
+  rel.recovery.add(0.0, rel.residual_strain_at_release);
+  add_frame(r, rig, "released", rel.residual_strain_at_release);
+  const double t_start = sim.time;
+  try {
+    while (sim.time - t_start < rig.options.recovery_s - 1e-12) {
+      const double saved = sim.options().time_step;
+      sim.options().time_step = std::min(saved, rig.options.recovery_s - (sim.time - t_start));
+      const StepStats s = sim.step();
+      sim.options().time_step = saved;
+      ++rig.solves;
+      rig.newton += s.newton_iterations;
+      rel.recovery.add(sim.time - t_start, rig.strain_b());
+      progress(0.4 + 0.6 * (sim.time - t_start) / rig.options.recovery_s, "recovery");
+    }
+  } catch (const NumericalError& e) {
+    r.complete = false;
+    r.stop_reason = std::string("recovery stopped: ") + e.what();
+  }
+  rel.residual_strain_after_recovery = rel.recovery.y.back();
+  rel.mean_sliding_m = mean_sliding(rig, rig.mount);
+  add_frame(r, rig, "recovered", rel.residual_strain_after_recovery);
+  r.release = std::move(rel);
+}
+
+}  // namespace
+
+SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material, const ProtocolOptions& options) {
+  if (!options.compensate || options.kind == ProtocolKind::Relax) return spec;
+  const RestShapeResult rs = compensate_rest_shape(spec, material);
+  return compensated_spec(spec, rs);
+}
+
+ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material, const Effects& effects,
+                            const ProtocolOptions& options, const ProtocolProgress& progress_fn) {
+  const auto t0 = Clock::now();
+  if (const std::string problem = options.validate(); !problem.empty())
+    throw ConfigError("protocol", problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
+  if (const std::string problem = material.validate(); !problem.empty()) throw InputError("material: " + problem);
+  ProtocolResult r;
+  r.options = options;
+  r.material = material;
+  r.effects = effects;
+  const Progress progress{progress_fn};
+
+  if (options.kind == ProtocolKind::Relax) {
+    RestShapeOptions ro;
+    ro.patch_courses = spec_in.courses;
+    ro.patch_wales = spec_in.wales;
+    ro.tolerance = options.tolerance;
+    progress(0.0, "relaxing");
+    const RestShapeResult rs = compensate_rest_shape(spec_in, material, ro);
+    r.spec = rs.patch_spec;
+    RelaxFigures f;
+    f.loop_width_m = rs.loop_width_m;
+    f.loop_height_m = rs.loop_height_m;
+    f.width_shrinkage = rs.width_shrinkage;
+    f.height_shrinkage = rs.height_shrinkage;
+    f.shape = rs.shape;
+    r.relax = f;
+    r.effects = scene_effects(Scene::Relax);
+    r.newton_iterations = rs.relax_iterations;
+    r.load_steps = 1;
+    if (options.frames > 0) {
+      r.frames.push_back(ProtocolFrame{"start", 0.0, build_swatch(rs.patch_spec).config});
+      r.frames.push_back(ProtocolFrame{"end", 1.0, rs.relaxed_config});
+    }
+    r.wall_s = seconds_since(t0);
+    return r;
+  }
+
+  const int along = loops_along(spec_in, options);
+  if (along < 3)
+    throw ConfigError("protocol", "direction", to_string(options.direction),
+                      "the swatch needs at least 3 loops along the pull (clamp, free, clamp); it has " +
+                          std::to_string(along));
+  if (options.kind == ProtocolKind::Bend) {
+    // The arc between the clamps' centroids must turn by less than π.
+    const int depth = clamp_depth(spec_in, options);
+    const double l = (along - 2 * depth + 1) * pitch_along(spec_in, options);
+    if (options.max_curvature_per_m * l > M_PI)
+      throw ConfigError("protocol", "max_curvature_per_m", std::to_string(options.max_curvature_per_m),
+                        "turns the " + std::to_string(l * 1e3) + " mm between the clamps by more than π; use a "
+                        "smaller curvature or a smaller bend_gauge_m");
+  }
+  progress(0.0, options.compensate ? "rest-shape compensation" : "mounting");
+  r.spec = protocol_swatch_spec(spec_in, material, options);
+  auto rig = make_rig(r.spec, material, effects, options);
+  mount(*rig, std::max(1e-3, 2e-3 * options.max_force_N_per_m));
+  progress(0.02, "mounted");
+  switch (options.kind) {
+    case ProtocolKind::Tensile: run_tensile(*rig, r, progress); break;
+    case ProtocolKind::Shear: run_shear(*rig, r, progress); break;
+    case ProtocolKind::Bend: run_bend(*rig, r, progress); break;
+    case ProtocolKind::Release: run_release(*rig, r, progress); break;
+    case ProtocolKind::Relax: break;
+  }
+  r.newton_iterations = rig->newton;
+  r.failed_solves = rig->failed;
+  if (r.curve.size() >= 3) {
+    try {
+      if (options.kind == ProtocolKind::Tensile) r.kes = tensile_figures(r.curve, options.kes);
+      if (options.kind == ProtocolKind::Shear) r.kes = shear_figures(r.curve, options.kes);
+      if (options.kind == ProtocolKind::Bend) r.kes = bending_figures(r.curve, options.kes);
+    } catch (const InputError&) {
+      // An incomplete curve may not support its figures; they stay empty.
+    }
+  }
+  if (options.regimes && options.kind == ProtocolKind::Tensile && r.curve.select(Branch::Load).size() >= 9)
+    r.regimes = fit_three_regimes(r.curve);
+  r.wall_s = seconds_since(t0);
+  progress(1.0, "done");
+  return r;
+}
+
+}  // namespace knitcal

@@ -1,0 +1,148 @@
+#pragma once
+// Swatch lab protocols (PROTOCOLS.md): tensile (course or wale), shear,
+// pure bending, stretch–hold–release and relaxation, on any swatch.
+//
+// Clamps are prescribed DoFs: every DoF of every node of the gripped loops
+// (two courses for a wale-direction pull, two wales for a course-direction
+// pull). The measured quantity is the reaction per unit clamp width, summed
+// from the internal forces (energy gradient) on the moving clamp's DoFs.
+// Quasi-static by default: each load step moves the clamp and solves
+// statics, halving the load step when a solve fails. With `rate` the same
+// path is followed dynamically (inertia and damping on) at that rate.
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "protocols/curve.hpp"
+#include "protocols/kes.hpp"
+#include "protocols/regimes.hpp"
+#include "sim/effects.hpp"
+#include "sim/material.hpp"
+#include "sim/simulator.hpp"
+#include "sim/swatch_spec.hpp"
+
+namespace knitcal {
+
+enum class ProtocolKind { Tensile, Shear, Bend, Release, Relax };
+enum class Direction { Course, Wale };  // course: pull along the courses (across the wales)
+
+ProtocolKind parse_protocol(const std::string& name, const std::string& source, const std::string& key);
+std::string to_string(ProtocolKind kind);
+Direction parse_direction(const std::string& name, const std::string& source, const std::string& key);
+std::string to_string(Direction direction);
+
+// Every option of a protocol, with its TOML / --set key in the comment.
+struct ProtocolOptions {
+  ProtocolKind kind = ProtocolKind::Tensile;
+  Direction direction = Direction::Wale;      // direction
+  // Tensile / release.
+  double max_force_N_per_m = 49.0;            // max_force_N_per_m (KES sensitive F_m)
+  double max_strain = 1.0;                    // max_strain: stop loading here if F_m is not reached
+  bool unload = true;                         // unload: return to zero extension after loading
+  // Shear.
+  double shear_angle_deg = 8.0;               // shear_angle_deg
+  double pretension_N_per_m = 9.8;            // pretension_N_per_m (W, normal to the shear)
+  // Bending.
+  double max_curvature_per_m = 250.0;         // max_curvature_per_m (2.5 cm⁻¹)
+  double bend_gauge_m = 0.01;                 // bend_gauge_m: free length between the bending clamps
+  // Release.
+  double release_strain = 0.4;                // release_strain: stretch target
+  double hold_s = 0.05;                       // hold_s (dynamic hold at the target)
+  double recovery_s = 0.5;                    // recovery_s (dynamic, after release)
+  // Discretisation.
+  int load_steps = 40;                        // load_steps per monotone leg of the path
+  int max_halvings = 10;                      // max_halvings: a load step may be halved this many times
+  double tolerance = 1e-6;                    // tolerance: Newton, force-scaled residual
+  int max_newton = 200;                       // max_newton per load step
+  int anchor_iterations = 1;                  // anchor_iterations (friction consistency)
+  std::optional<double> rate;                 // rate (1/s strain, deg/s, 1/m/s): dynamic when set
+  double time_step_s = 1e-3;                  // dt (dynamic)
+  // Swatch preparation.
+  bool compensate = false;                    // compensate: rest-shape compensated layout (see README)
+  bool regimes = false;                       // regimes: fit three line pieces to the loading curve
+  int frames = 3;                             // frames: states saved (start, extreme, end; 0: none)
+  KesOptions kes;                             // kes.* keys
+
+  std::string validate() const;               // empty when valid
+};
+
+// Reads a [protocol] table (the keys above; "kes" a sub-table). Throws
+// ConfigError naming the file, key and value.
+ProtocolOptions load_protocol_file(const std::string& path);
+ProtocolOptions parse_protocol_toml(const std::string& text, const std::string& source);
+// Applies one "key=value" (the same keys); throws ConfigError.
+void set_protocol_option(ProtocolOptions& options, const std::string& assignment);
+std::string protocol_options_toml(const ProtocolOptions& options);
+
+// The effects a protocol needs (README table): quasi-static runs drop
+// inertia, damping and gravity; bending and shear keep sliding and friction
+// (their hysteresis is the point); relax drops friction.
+Effects protocol_effects(const ProtocolOptions& options);
+
+struct ReleaseFigures {
+  double residual_strain_at_release = 0;
+  double residual_strain_after_recovery = 0;
+  double mean_sliding_m = 0;   // mean |s − s_initial| over two-pass node arcs, m of yarn
+  Curve recovery;              // x = time_s, y = strain
+};
+
+struct RelaxFigures {
+  double loop_width_m = 0, loop_height_m = 0;
+  double width_shrinkage = 0, height_shrinkage = 0;
+  LoopShape shape;
+};
+
+struct ProtocolFrame {
+  std::string label;        // "start", "extreme", "end", "released", ...
+  double x = 0;             // curve abscissa at the frame
+  Eigen::VectorXd config;
+};
+
+struct ProtocolResult {
+  ProtocolOptions options;
+  SwatchSpec spec;          // as simulated (compensated when asked)
+  Material material;
+  Effects effects;
+  Curve curve;
+  std::vector<KesFigure> kes;
+  bool complete = true;
+  std::string stop_reason;  // why an incomplete run stopped
+  int load_steps = 0;       // load steps taken (after halvings)
+  int newton_iterations = 0;
+  int failed_solves = 0;    // solves retried with a smaller step
+  double wall_s = 0;
+  std::optional<ReleaseFigures> release;
+  std::optional<RelaxFigures> relax;
+  std::vector<ProtocolFrame> frames;
+  // Three regimes of a tensile loading curve (filled when options.regimes).
+  std::optional<Regimes> regimes;
+};
+
+// Progress callback: fraction of the path done (0–1) and a short message.
+using ProtocolProgress = std::function<void(double fraction, const std::string& message)>;
+
+// The swatch a protocol simulates: `spec`, rest-shape compensated (an 8 × 8
+// patch relaxed with `material`) when options.compensate and the protocol is
+// not relax itself. Callers that run many protocols on one swatch (the
+// fitter) compute it once and run with compensate = false.
+SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material, const ProtocolOptions& options);
+
+// Runs the protocol. Throws InputError for an impossible protocol on this
+// swatch, NumericalError when the first solve fails. A run that cannot reach
+// its target returns complete = false with the partial curve.
+ProtocolResult run_protocol(const SwatchSpec& spec, const Material& material, const Effects& effects,
+                            const ProtocolOptions& options, const ProtocolProgress& progress = {});
+
+// Writes a result file (format "knitcal", kind "protocol"): the model groups
+// (swatch_io), /curve {x, y, branch} with attributes x_name, y_name,
+// complete, stop_reason; /kes attributes; /frames; /release or /relax groups;
+// /protocol attribute options (TOML). Temporary file renamed at the end.
+void write_protocol_result(const std::string& path, const ProtocolResult& result,
+                           const std::string& command);
+
+std::string protocol_json(const ProtocolResult& result);
+
+}  // namespace knitcal

@@ -1,0 +1,259 @@
+// Protocol physics on small swatches (PROTOCOLS.md): tensile, shear, bend,
+// release and the rib's regimes, plus the protocol's bad-input errors. The
+// figures each test measures are printed.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <map>
+
+#include "protocols/protocol.hpp"
+#include "sim/errors.hpp"
+#include "sim/presets.hpp"
+
+namespace knitcal {
+namespace {
+
+Material sweater() { return preset("sweater").material; }
+
+ProtocolResult run(const std::string& pattern, int courses, int wales, const std::vector<std::string>& sets,
+                   const std::string& effects = "") {
+  ProtocolOptions o;
+  for (const std::string& s : sets) set_protocol_option(o, s);
+  Effects e = protocol_effects(o);
+  if (!effects.empty()) e.apply(effects);
+  const ProtocolResult r = run_protocol(preset_swatch("sweater", pattern, courses, wales), sweater(), e, o);
+  std::printf("%s %s %d×%d [%s] effects %s: %zu samples, %d load steps, %d Newton iterations, %d failed solves, "
+              "%.2f s%s%s\n",
+              to_string(o.kind).c_str(), to_string(o.direction).c_str(), courses, wales, pattern.c_str(),
+              e.to_string().c_str(), r.curve.size(), r.load_steps, r.newton_iterations, r.failed_solves, r.wall_s,
+              r.complete ? "" : ", incomplete: ", r.stop_reason.c_str());
+  return r;
+}
+
+// Cached runs shared by several tests (each costs seconds).
+const ProtocolResult& cached(const std::string& key, const std::function<ProtocolResult()>& make) {
+  static std::map<std::string, ProtocolResult> cache;
+  auto it = cache.find(key);
+  if (it == cache.end()) it = cache.emplace(key, make()).first;
+  return it->second;
+}
+
+double kes(const ProtocolResult& r, const std::string& name) {
+  for (const KesFigure& k : r.kes)
+    if (k.name == name) return k.value;
+  return NAN;
+}
+
+const std::vector<std::string> kTensile = {"protocol=tensile", "direction=wale", "max_force_N_per_m=5",
+                                           "load_steps=15"};
+
+const ProtocolResult& tensile_frictionless() {
+  return cached("tensile-off", [] { return run("garter", 6, 6, kTensile, "-friction"); });
+}
+const ProtocolResult& tensile_friction() {
+  return cached("tensile-on", [] { return run("garter", 6, 6, kTensile); });
+}
+
+// The loading branch starts at ≈ 0 force (the mount finds the zero-force
+// gauge) and rises monotonically to F_m.
+TEST(Tensile, LoadingStartsAtZeroAndIsMonotone) {
+  const ProtocolResult& r = tensile_frictionless();
+  ASSERT_TRUE(r.complete) << r.stop_reason;
+  const Curve load = r.curve.select(Branch::Load);
+  ASSERT_GE(load.size(), 15u);
+  const double fm = 5.0;
+  std::printf("  force at zero strain %.4f N/m; at the end %.3f N/m, strain %.4f\n", load.y.front(), load.y.back(),
+              load.x.back());
+  EXPECT_LT(std::abs(load.y.front()), 0.02 * fm);
+  double worst_drop = 0;
+  for (size_t i = 1; i < load.size(); ++i) {
+    EXPECT_GT(load.x[i], load.x[i - 1]);
+    worst_drop = std::max(worst_drop, load.y[i - 1] - load.y[i]);
+  }
+  std::printf("  largest force drop between loading samples %.4f N/m\n", worst_drop);
+  EXPECT_LE(worst_drop, 0.01 * fm) << "loading curve is not monotone";
+  EXPECT_GE(load.y.back(), fm * 0.999);
+  EXPECT_LE(load.y.back(), fm * 1.02);
+  EXPECT_FALSE(r.curve.select(Branch::Unload).empty());
+}
+
+// Without friction the cycle is nearly reversible; with friction it shows a
+// clear hysteresis. Measured: RT 92 % without friction (the residual loss is
+// elastic snap-through between neighbouring equilibria, README), ≈ 10 % with it.
+TEST(Tensile, FrictionMakesTheHysteresis) {
+  const ProtocolResult& off = tensile_frictionless();
+  const ProtocolResult& on = tensile_friction();
+  ASSERT_TRUE(off.complete && on.complete);
+  const double rt_off = kes(off, "RT"), rt_on = kes(on, "RT");
+  std::printf("  RT without friction %.1f %%, with friction %.1f %%; EMT %.2f %% / %.2f %%\n", rt_off, rt_on,
+              100 * kes(off, "EMT"), 100 * kes(on, "EMT"));
+  EXPECT_GE(rt_off, 85.0);
+  EXPECT_LE(rt_off, 101.0);
+  EXPECT_LT(rt_on, rt_off - 30.0);
+}
+
+// Shear of garter is odd-symmetric: F(−φ) ≈ −F(φ) (measured within 6 % of
+// the peak without friction).
+TEST(Shear, GarterIsOddSymmetric) {
+  const ProtocolResult r =
+      run("garter", 6, 6, {"protocol=shear", "load_steps=8", "shear_angle_deg=8"}, "-friction");
+  ASSERT_TRUE(r.complete) << r.stop_reason;
+  auto at = [&](double phi) {
+    for (size_t i = 0; i < r.curve.size(); ++i)
+      if (std::abs(r.curve.x[i] - phi) < 1e-9 && r.curve.branch[i] == Branch::Load) return r.curve.y[i];
+    return std::nan("");
+  };
+  const double peak = std::max(std::abs(at(8)), std::abs(at(-8)));
+  ASSERT_GT(peak, 0);
+  for (double phi : {2.0, 4.0, 8.0}) {
+    const double asym = std::abs(at(phi) + at(-phi)) / peak;
+    std::printf("  F(%+.0f°) = %.4f, F(%+.0f°) = %.4f N/m, asymmetry %.1f %% of the peak\n", phi, at(phi), -phi,
+                at(-phi), 100 * asym);
+    EXPECT_LT(asym, 0.15);
+  }
+  EXPECT_GT(at(8), 0);
+  EXPECT_GT(kes(r, "G"), 0);
+  std::printf("  G %.4f N/m/deg, 2HG %.4f, 2HG5 %.4f N/m\n", kes(r, "G"), kes(r, "2HG"), kes(r, "2HG5"));
+}
+
+// Pure bending of garter is odd-symmetric and gives a positive rigidity of
+// the magnitude knits have (KES B ≈ 0.01–0.1 gf·cm²/cm).
+TEST(Bend, GarterIsOddSymmetric) {
+  const ProtocolResult r = run("garter", 5, 5, {"protocol=bend", "load_steps=6"});
+  ASSERT_TRUE(r.complete) << r.stop_reason;
+  double plus = NAN, minus = NAN;
+  for (size_t i = 0; i < r.curve.size(); ++i) {
+    if (r.curve.branch[i] != Branch::Load) continue;
+    if (std::abs(r.curve.x[i] - 250) < 1e-9) plus = r.curve.y[i];
+    if (std::abs(r.curve.x[i] + 250) < 1e-9) minus = r.curve.y[i];
+  }
+  const double asym = std::abs(plus + minus) / std::max(std::abs(plus), std::abs(minus));
+  std::printf("  M(+2.5/cm) = %.3g, M(−2.5/cm) = %.3g N·m/m, asymmetry %.1f %%; B = %.3g N·m²/m (%.4f gf·cm²/cm)\n",
+              plus, minus, 100 * asym, kes(r, "B"), kes(r, "B") / kGfCm2PerCm_in_N_m2_per_m);
+  EXPECT_GT(plus, 0);
+  EXPECT_LT(minus, 0);
+  EXPECT_LT(asym, 0.25);
+  EXPECT_GT(kes(r, "B"), 0);
+}
+
+// 2×2 rib stretched across the wales: three regimes, each slope clearly
+// above the previous one.
+TEST(Tensile, RibAcrossTheWalesHasThreeRegimes) {
+  const ProtocolResult r = run("rib2x2", 6, 8,
+                               {"protocol=tensile", "direction=course", "max_force_N_per_m=1000", "max_strain=1.0",
+                                "load_steps=8", "unload=false", "regimes=true"},
+                               "-friction");
+  // Driven to 100 % strain (the force target is out of reach on purpose).
+  ASSERT_NEAR(r.curve.x.back(), 1.0, 1e-9) << r.stop_reason;
+  ASSERT_TRUE(r.regimes.has_value());
+  const Regimes& g = *r.regimes;
+  std::printf("  breaks at strain %.3f and %.3f; slopes %.4g, %.4g, %.4g N/m (ratios %.2f, %.2f)\n", g.breaks[0],
+              g.breaks[1], g.slopes[0], g.slopes[1], g.slopes[2], g.slopes[1] / g.slopes[0],
+              g.slopes[2] / g.slopes[1]);
+  EXPECT_GT(g.slopes[0], 0);
+  EXPECT_GT(g.slopes[1], 2 * g.slopes[0]);
+  EXPECT_GT(g.slopes[2], 2 * g.slopes[1]);
+}
+
+// Stretch past sliding onset, release: friction keeps a residual strain;
+// without friction the swatch returns to its free length.
+TEST(Release, FrictionLeavesResidualStrain) {
+  const std::vector<std::string> sets = {"protocol=release", "load_steps=10", "release_strain=0.3",
+                                         "recovery_s=0.1", "hold_s=0.01"};
+  const ProtocolResult on = run("garter", 6, 6, sets);
+  const ProtocolResult off = run("garter", 6, 6, sets, "-friction");
+  ASSERT_TRUE(on.complete && off.complete);
+  ASSERT_TRUE(on.release && off.release);
+  std::printf("  friction on: residual strain %.4f at release, %.4f after recovery, mean sliding %.3g mm\n",
+              on.release->residual_strain_at_release, on.release->residual_strain_after_recovery,
+              1e3 * on.release->mean_sliding_m);
+  std::printf("  friction off: residual strain %.4f at release, %.4f after recovery, mean sliding %.3g mm\n",
+              off.release->residual_strain_at_release, off.release->residual_strain_after_recovery,
+              1e3 * off.release->mean_sliding_m);
+  EXPECT_GT(on.release->residual_strain_after_recovery, 0.02);
+  EXPECT_LT(std::abs(off.release->residual_strain_after_recovery), 0.01);
+  EXPECT_GT(on.release->recovery.size(), 50u);
+}
+
+TEST(ProtocolErrors, UnreachableForceKeepsThePartialCurve) {
+  const ProtocolResult r = run("garter", 4, 4,
+                               {"protocol=tensile", "max_force_N_per_m=1e6", "max_strain=0.1", "load_steps=4"},
+                               "-friction");
+  EXPECT_FALSE(r.complete);
+  EXPECT_NE(r.stop_reason.find("did not reach the target force"), std::string::npos) << r.stop_reason;
+  EXPECT_GE(r.curve.size(), 4u);
+  EXPECT_NEAR(r.curve.x.back(), 0.1, 1e-12);
+}
+
+TEST(ProtocolErrors, BadOptionsNameTheKey) {
+  ProtocolOptions o;
+  auto message = [&](const std::string& set) {
+    try {
+      set_protocol_option(o, set);
+      const std::string p = o.validate();
+      o = ProtocolOptions{};
+      return p;
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+  };
+  EXPECT_NE(message("no_such_key=1").find("no_such_key"), std::string::npos);
+  EXPECT_NE(message("direction=diagonal").find("diagonal"), std::string::npos);
+  EXPECT_NE(message("protocol=twist").find("twist"), std::string::npos);
+  EXPECT_NE(message("shear_angle_deg=60").find("shear_angle_deg"), std::string::npos);
+  EXPECT_NE(message("max_curvature_per_m=-1").find("max_curvature_per_m"), std::string::npos);
+  EXPECT_NE(message("load_steps=1").find("load_steps"), std::string::npos);
+  EXPECT_NE(message("max_force_N_per_m=nan").find("max_force_N_per_m"), std::string::npos);
+  EXPECT_NE(message("rate=-2").find("rate"), std::string::npos);
+}
+
+TEST(ProtocolErrors, CurvatureOutOfRangeForTheSwatch) {
+  ProtocolOptions o;
+  set_protocol_option(o, "protocol=bend");
+  set_protocol_option(o, "max_curvature_per_m=1500");
+  try {
+    run_protocol(preset_swatch("sweater", "garter", 8, 4), sweater(), protocol_effects(o), o);
+    FAIL() << "expected an error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("max_curvature_per_m"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ProtocolErrors, TomlFileErrorsNameFileAndKey) {
+  try {
+    parse_protocol_toml("[protocol]\nprotocol = \"tensile\"\nload_step = 10\n", "p.toml");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("p.toml"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("load_step"), std::string::npos);
+  }
+  const ProtocolOptions o =
+      parse_protocol_toml("[protocol]\nprotocol = \"shear\"\nload_steps = 12\n[protocol.kes]\nhg_at_deg = 1.0\n", "q");
+  EXPECT_EQ(o.kind, ProtocolKind::Shear);
+  EXPECT_EQ(o.load_steps, 12);
+  EXPECT_DOUBLE_EQ(o.kes.hg_at_deg, 1.0);
+  // The written options read back to the same text.
+  EXPECT_EQ(protocol_options_toml(parse_protocol_toml(protocol_options_toml(o), "r")), protocol_options_toml(o));
+}
+
+TEST(ProtocolEffects, QuasiStaticRunsDropInertiaAndGravity) {
+  ProtocolOptions o;
+  Effects e = protocol_effects(o);
+  EXPECT_FALSE(e.inertia);
+  EXPECT_FALSE(e.damping);
+  EXPECT_FALSE(e.gravity);
+  EXPECT_TRUE(e.friction);
+  o.rate = 1.0;
+  EXPECT_TRUE(protocol_effects(o).inertia);
+  o.rate.reset();
+  o.kind = ProtocolKind::Release;
+  EXPECT_TRUE(protocol_effects(o).inertia);
+  o.kind = ProtocolKind::Relax;
+  EXPECT_FALSE(protocol_effects(o).friction);
+}
+
+}  // namespace
+}  // namespace knitcal
