@@ -22,21 +22,28 @@ struct Case {
   std::vector<std::string> sets;
 };
 
-// Largest |y_a − y_b| over the samples both curves have at the same x (the
-// runs follow the same load path, so samples pair up), relative to max |y_b|.
+// Largest |y_a − y_b| over a's samples, b interpolated at a's abscissae on
+// the same branch (the adaptive load steps of two runs need not coincide),
+// relative to max |y_b|. Counts the samples compared.
 double curve_change(const Curve& a, const Curve& b, int* paired) {
   double peak = 0, worst = 0;
   *paired = 0;
   for (double y : b.y) peak = std::max(peak, std::abs(y));
-  size_t j = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    while (j < b.size() && (b.x[j] != a.x[i] || b.branch[j] != a.branch[i]) && j < i + 8) ++j;
-    if (j < b.size() && b.x[j] == a.x[i] && b.branch[j] == a.branch[i]) {
-      worst = std::max(worst, std::abs(a.y[i] - b.y[j]));
+  for (Branch br : {Branch::Load, Branch::Unload}) {
+    const Curve ab = a.select(br), bb = b.select(br);
+    if (ab.size() < 2 || bb.size() < 2) continue;
+    for (size_t i = 0; i < ab.size(); ++i) {
+      double yb = NAN;
+      try {
+        yb = interpolate(bb, br, ab.x[i]);
+      } catch (const InputError&) {
+        // A branch that is not monotone in x (a shear or bending cycle has
+        // two legs per branch): compare sample by sample instead.
+        if (i < bb.size() && bb.x[i] == ab.x[i]) yb = bb.y[i];
+      }
+      if (!std::isfinite(yb)) continue;
+      worst = std::max(worst, std::abs(ab.y[i] - yb));
       ++*paired;
-      ++j;
-    } else {
-      j = std::min(i + 1, b.size());
     }
   }
   return peak > 0 ? worst / peak : 0.0;

@@ -13,6 +13,7 @@ void register_bench(CLI::App& app);
 void register_run(CLI::App& app);
 // `knitcal bench protocols` (apps/bench_protocols_command.cpp).
 void register_bench_protocols(CLI::App& bench);
+// `knitcal study accuracy|stability|effects` (apps/study_command.cpp).
 
 void set_selected(std::function<int()> body);
 int run_selected();

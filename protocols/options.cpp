@@ -10,6 +10,7 @@
 
 #include "protocols/protocol.hpp"
 #include "sim/errors.hpp"
+#include "sim/newton.hpp"
 #include "sim/toml_util.hpp"
 
 namespace knitcal {
@@ -128,6 +129,13 @@ const std::vector<Key>& keys() {
       KNITCAL_DOUBLE("tolerance", tolerance),
       KNITCAL_INT("max_newton", max_newton),
       KNITCAL_INT("anchor_iterations", anchor_iterations),
+      Key{"projection",
+          [](ProtocolOptions& o, const std::string& t, const std::string& src) {
+            parse_projection(unquote(t), src, "projection");
+            o.projection = unquote(t);
+          },
+          [](const ProtocolOptions& o) { return toml_util::toml_string(o.projection); }},
+      KNITCAL_DOUBLE("exact_below", exact_below),
       Key{"rate",
           [](ProtocolOptions& o, const std::string& t, const std::string& src) {
             const std::string u = unquote(t);

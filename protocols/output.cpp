@@ -66,6 +66,8 @@ void write_protocol_result(const std::string& path, const ProtocolResult& r, con
     write_curve(f, "/curve", r.curve);
     f.attr("/curve", "complete", static_cast<std::int64_t>(r.complete ? 1 : 0));
     f.attr("/curve", "stop_reason", r.stop_reason);
+    for (const auto& [name, values] : r.term_energy)
+      if (values.size() == r.curve.size()) f.write("/curve/energy_" + name, values, {values.size()}, "J");
   }
   if (!r.kes.empty()) {
     f.create_group("/kes");

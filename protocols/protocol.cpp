@@ -252,6 +252,8 @@ std::unique_ptr<Rig> make_rig(const SwatchSpec& spec, const Material& material, 
   so.newton.tolerance = options.tolerance;
   so.newton.max_iterations = options.max_newton;
   so.newton.force_scale = characteristic_force(rig->model);
+  so.newton.projection = parse_projection(options.projection, "protocol", "projection");
+  so.newton.exact_below = options.exact_below;
   so.static_max_iterations = 2000;  // the mount solve travels far from the layout
   rig->sim = std::make_unique<Simulator>(rig->model, so);
   rig->sim->layout_changed();
@@ -314,6 +316,21 @@ void add_frame(ProtocolResult& r, const Rig& rig, const std::string& label, doub
   r.frames.push_back(ProtocolFrame{label, x, rig.sim->config});
 }
 
+// Appends a curve sample and the energy of every term family at it.
+void sample(ProtocolResult& r, const Rig& rig, double x, double y, Branch b) {
+  r.curve.add(x, y, b);
+  const EnergyBreakdown e = rig.sim->energy();
+  for (const auto& [name, value] : e.terms) {
+    auto it = std::find_if(r.term_energy.begin(), r.term_energy.end(),
+                           [&](const auto& p) { return p.first == name; });
+    if (it == r.term_energy.end()) {
+      r.term_energy.emplace_back(name, std::vector<double>(r.curve.size() - 1, 0.0));
+      it = r.term_energy.end() - 1;
+    }
+    it->second.push_back(value);
+  }
+}
+
 struct Progress {
   ProtocolProgress fn;
   void operator()(double f, const std::string& m) const {
@@ -324,9 +341,9 @@ struct Progress {
 // Loads along the stretch path until the reaction reaches `target_force`
 // (steps aimed by the tangent so that about load_steps steps span the
 // force range, capped at max_strain / load_steps) or the strain reaches
-// `max_strain`. Records loading samples. Returns true when the force was
+// `max_strain`. Records loading samples in r.curve when `record`. Returns true when the force was
 // reached.
-bool load_to_force(Rig& rig, Driver& d, Curve& curve, double target_force, double max_strain,
+bool load_to_force(Rig& rig, Driver& d, double target_force, double max_strain,
                    ProtocolResult& r, const Progress& progress, bool record) {
   const int n = rig.options.load_steps;
   // Steps of at most ε_ref / n with ε_ref = max(ε, max_strain / 10) (fine
@@ -335,7 +352,7 @@ bool load_to_force(Rig& rig, Driver& d, Curve& curve, double target_force, doubl
   // stiffening part of a J-shaped curve.
   const double dp_floor = max_strain / (10.0 * n * 16);
   double f = rig.reaction(rig.axis), p_prev = d.p(), f_prev = f;
-  if (record) curve.add(d.p(), f, Branch::Load);
+  if (record) sample(r, rig, d.p(), f, Branch::Load);
   while (true) {
     const double slope = d.p() > p_prev ? (f - f_prev) / (d.p() - p_prev) : 0.0;
     const double dp_max = std::max(d.p(), max_strain / 10) / n;
@@ -374,7 +391,7 @@ bool load_to_force(Rig& rig, Driver& d, Curve& curve, double target_force, doubl
       r.stop_reason = "the reaction force is not finite at strain " + std::to_string(d.p());
       return false;
     }
-    if (record) curve.add(d.p(), f, Branch::Load);
+    if (record) sample(r, rig, d.p(), f, Branch::Load);
     progress(0.5 * std::max(f / target_force, d.p() / max_strain), "loading");
     if (f >= target_force) return true;
     if (d.p() >= max_strain * (1 - 1e-12)) {
@@ -408,7 +425,7 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
   r.curve.x_name = "strain";
   r.curve.y_name = "force_N_per_m";
   add_frame(r, rig, "start", 0.0);
-  const bool reached = load_to_force(rig, d, r.curve, rig.options.max_force_N_per_m, rig.options.max_strain, r,
+  const bool reached = load_to_force(rig, d, rig.options.max_force_N_per_m, rig.options.max_strain, r,
                                      progress, true);
   add_frame(r, rig, "extreme", d.p());
   if (!reached || !rig.options.unload) return;
@@ -422,7 +439,7 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
       break;
     }
     ++r.load_steps;
-    r.curve.add(d.p(), rig.reaction(rig.axis), Branch::Unload);
+    sample(r, rig, d.p(), rig.reaction(rig.axis), Branch::Unload);
     progress(0.5 + 0.5 * (1 - d.p() / top), "unloading");
   }
   add_frame(r, rig, "end", d.p());
@@ -432,8 +449,7 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   // Pre-tension normal to the shear, then hold the separation.
   if (rig.options.pretension_N_per_m > 0) {
     Driver pre(rig, stretch_path(rig), 0.0);
-    Curve ignored;
-    if (!load_to_force(rig, pre, ignored, rig.options.pretension_N_per_m, rig.options.max_strain, r, {}, false)) {
+    if (!load_to_force(rig, pre, rig.options.pretension_N_per_m, rig.options.max_strain, r, {}, false)) {
       r.stop_reason = "pre-tension: " + r.stop_reason;
       return;
     }
@@ -460,7 +476,7 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   r.curve.x_name = "shear_angle_deg";
   r.curve.y_name = "force_N_per_m";
   add_frame(r, rig, "start", 0.0);
-  r.curve.add(0.0, rig.reaction(rig.trans), Branch::Load);
+  sample(r, rig, 0.0, rig.reaction(rig.trans), Branch::Load);
   const double phi = rig.options.shear_angle_deg;
   const int n = rig.options.load_steps;
   const double legs[4][2] = {{0, phi}, {phi, 0}, {0, -phi}, {-phi, 0}};
@@ -474,7 +490,7 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
         return;
       }
       ++r.load_steps;
-      r.curve.add(p, rig.reaction(rig.trans), b);
+      sample(r, rig, p, rig.reaction(rig.trans), b);
       progress((leg + double(i) / n) / 4, "shear");
     }
     if (leg == 0) add_frame(r, rig, "extreme", phi);
@@ -582,7 +598,7 @@ void run_bend(Rig& rig, ProtocolResult& r, const Progress& progress) {
   r.curve.x_name = "curvature_per_m";
   r.curve.y_name = "moment_N_m_per_m";
   add_frame(r, rig, "start", 0.0);
-  r.curve.add(0.0, moment(0.0), Branch::Load);
+  sample(r, rig, 0.0, moment(0.0), Branch::Load);
   const double kmax = rig.options.max_curvature_per_m;
   const int n = rig.options.load_steps;
   const double legs[4][2] = {{0, kmax}, {kmax, 0}, {0, -kmax}, {-kmax, 0}};
@@ -596,7 +612,7 @@ void run_bend(Rig& rig, ProtocolResult& r, const Progress& progress) {
         return;
       }
       ++r.load_steps;
-      r.curve.add(k, moment(k), b);
+      sample(r, rig, k, moment(k), b);
       progress((leg + double(i) / n) / 4, "bending");
     }
     if (leg == 0) add_frame(r, rig, "extreme", kmax);
@@ -632,7 +648,7 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
   r.curve.x_name = "strain";
   r.curve.y_name = "force_N_per_m";
   add_frame(r, rig, "start", 0.0);
-  r.curve.add(0.0, rig.reaction(rig.axis), Branch::Load);
+  sample(r, rig, 0.0, rig.reaction(rig.axis), Branch::Load);
   const int n = rig.options.load_steps;
   const double target = rig.options.release_strain;
   for (int i = 1; i <= n; ++i) {
@@ -642,7 +658,7 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
       return;
     }
     ++r.load_steps;
-    r.curve.add(d.p(), rig.reaction(rig.axis), Branch::Load);
+    sample(r, rig, d.p(), rig.reaction(rig.axis), Branch::Load);
     progress(0.4 * i / n, "stretch");
   }
   // Hold: dynamic, clamps at rest (friction anchors settle).

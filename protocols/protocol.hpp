@@ -58,6 +58,8 @@ struct ProtocolOptions {
   double tolerance = 1e-6;                    // tolerance: Newton, force-scaled residual
   int max_newton = 200;                       // max_newton per load step
   int anchor_iterations = 1;                  // anchor_iterations (friction consistency)
+  std::string projection = "adaptive";        // projection: PSD projection of term Hessians (adaptive, always, never)
+  double exact_below = 1e-2;                  // exact_below: adaptive projection switches to the exact Hessian here
   std::optional<double> rate;                 // rate (1/s strain, deg/s, 1/m/s): dynamic when set
   double time_step_s = 1e-3;                  // dt (dynamic)
   // Swatch preparation.
@@ -107,6 +109,8 @@ struct ProtocolResult {
   Material material;
   Effects effects;
   Curve curve;
+  // Energy of each term family (J) at every curve sample, in sample order.
+  std::vector<std::pair<std::string, std::vector<double>>> term_energy;
   std::vector<KesFigure> kes;
   bool complete = true;
   std::string stop_reason;  // why an incomplete run stopped
