@@ -13,6 +13,8 @@ void register_bench(CLI::App& app);
 void register_run(CLI::App& app);
 // `knitcal bench protocols` (apps/bench_protocols_command.cpp).
 void register_bench_protocols(CLI::App& bench);
+void register_report(CLI::App& app);
+void register_export(CLI::App& app);
 // `knitcal study accuracy|stability|effects` (apps/study_command.cpp).
 
 void set_selected(std::function<int()> body);

@@ -13,6 +13,8 @@ int main(int argc, char** argv) {
   knitcal::app::register_simulate(app);
   knitcal::app::register_bench(app);
   knitcal::app::register_run(app);
+  knitcal::app::register_report(app);
+  knitcal::app::register_export(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -263,8 +263,14 @@ std::unique_ptr<Rig> make_rig(const SwatchSpec& spec, const Material& material, 
 // Mounts the swatch: equilibrium with the clamps at their layout places,
 // then clamp B moved along the pull axis until its reaction is zero (the
 // gauge length of a slack-free, unloaded specimen). Sets the reference.
-void mount(Rig& rig, double force_tolerance) {
+void mount(Rig& rig, double force_tolerance, const ProtocolProgress& progress) {
+  // The first solve travels far from the layout: report its iterations.
+  if (progress)
+    rig.sim->options().newton.on_iteration = [&progress](int it, double residual) {
+      progress(0.0, "mounting: Newton iteration " + std::to_string(it) + ", residual " + std::to_string(residual));
+    };
   const StepStats st = rig.sim->solve_static();
+  rig.sim->options().newton.on_iteration = nullptr;
   ++rig.solves;
   rig.newton += st.newton_iterations;
   if (!st.converged)
@@ -772,7 +778,7 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   progress(0.0, options.compensate ? "rest-shape compensation" : "mounting");
   r.spec = protocol_swatch_spec(spec_in, material, options);
   auto rig = make_rig(r.spec, material, effects, options);
-  mount(*rig, std::max(1e-3, 2e-3 * options.max_force_N_per_m));
+  mount(*rig, std::max(1e-3, 2e-3 * options.max_force_N_per_m), progress_fn);
   progress(0.02, "mounted");
   switch (options.kind) {
     case ProtocolKind::Tensile: run_tensile(*rig, r, progress); break;
