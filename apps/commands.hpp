@@ -15,6 +15,7 @@ void register_run(CLI::App& app);
 void register_bench_protocols(CLI::App& bench);
 void register_report(CLI::App& app);
 void register_export(CLI::App& app);
+void register_fit(CLI::App& app);
 // `knitcal study accuracy|stability|effects` (apps/study_command.cpp).
 
 void set_selected(std::function<int()> body);

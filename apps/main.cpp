@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   knitcal::app::register_run(app);
   knitcal::app::register_report(app);
   knitcal::app::register_export(app);
+  knitcal::app::register_fit(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

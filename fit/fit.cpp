@@ -1,0 +1,630 @@
+// The fitter: residuals from protocol runs, central-difference Jacobians
+// evaluated in parallel, Ceres Levenberg–Marquardt, covariance, checkpoints.
+#include "fit/fit.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include <omp.h>
+
+#include <Eigen/Dense>
+#include <ceres/ceres.h>
+#include <ceres/covariance.h>
+
+#include "sim/errors.hpp"
+#include "sim/hdf5_io.hpp"
+
+namespace knitcal {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double to_internal(const ParameterSpec& p, double v) { return p.log ? std::log(v) : v; }
+double to_natural(const ParameterSpec& p, double t) { return p.log ? std::exp(t) : t; }
+
+Material material_at(const FitProblem& pb, const std::vector<double>& theta) {
+  Material m = pb.material;
+  for (size_t j = 0; j < pb.parameters.size(); ++j)
+    set_parameter(m, pb.parameters[j].id, to_natural(pb.parameters[j], theta[j]));
+  return m;
+}
+
+// y of a simulated curve at `xs`: linear interpolation inside the sampled
+// range, the end segments' slopes outside it. A run that stopped short (too
+// stiff for the force headroom, or a failed solve) then gives a residual that
+// grows smoothly with the distance to the target rather than NaN.
+std::vector<double> sample(Curve c, const std::vector<double>& xs) {
+  std::vector<std::pair<double, double>> pts;
+  for (size_t i = 0; i < c.size(); ++i)
+    if (std::isfinite(c.x[i]) && std::isfinite(c.y[i])) pts.emplace_back(c.x[i], c.y[i]);
+  std::stable_sort(pts.begin(), pts.end(), [](auto& a, auto& b) { return a.first < b.first; });
+  std::vector<std::pair<double, double>> u;
+  for (auto& p : pts)
+    if (u.empty() || p.first > u.back().first) u.push_back(p);
+  std::vector<double> out(xs.size(), 0.0);
+  if (u.empty()) return out;  // nothing simulated: y = 0 (finite; the step is rejected)
+  if (u.size() == 1) {
+    std::fill(out.begin(), out.end(), u[0].second);
+    return out;
+  }
+  for (size_t i = 0; i < xs.size(); ++i) {
+    const double x = xs[i];
+    size_t k = std::upper_bound(u.begin(), u.end(), x, [](double v, auto& p) { return v < p.first; }) - u.begin();
+    k = std::clamp<size_t>(k, 1, u.size() - 1);
+    const auto& a = u[k - 1];
+    const auto& b = u[k];
+    out[i] = a.second + (b.second - a.second) * (x - a.first) / (b.first - a.first);
+  }
+  return out;
+}
+
+// Whether a parameter enters a target's simulation at all. When it does
+// not (damping in a quasi-static run, friction with friction off) its
+// Jacobian column for that target is exactly zero and its runs are skipped.
+bool affects(const TargetSpec& t, FitParameter p) {
+  const Effects& e = t.effects;
+  switch (p) {
+    case FitParameter::BendingStiffness: return e.bending;
+    case FitParameter::WrappingStiffness: return e.wrapping;
+    case FitParameter::Friction:
+    case FitParameter::FrictionStiffness: return e.friction && e.sliding;
+    case FitParameter::Alpha:
+    case FitParameter::Beta: return e.inertia && e.damping;
+    case FitParameter::Youngs: return e.stretch;
+  }
+  return true;
+}
+
+struct TargetRun {
+  std::vector<double> y;
+  bool complete = true;
+};
+
+TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& m) {
+  TargetRun out;
+  Curve c;
+  try {
+    const ProtocolResult r = run_protocol(pb.swatch, m, t.effects, t.protocol);
+    if (t.data == CurveData::Recovery) {
+      if (r.release) c = r.release->recovery;
+    } else {
+      c = r.curve.select(t.branch);
+    }
+  } catch (const NumericalError&) {
+    out.complete = false;  // the mount failed: an empty curve, a finite but poor residual
+  }
+  // Complete: the simulated curve covers the target's range (a tensile run
+  // driven to max_strain is "incomplete" to `knitcal run`, but that is the
+  // point here).
+  if (c.empty()) out.complete = false;
+  if (!c.empty()) {
+    const double cmax = *std::max_element(c.x.begin(), c.x.end());
+    const double tmax = *std::max_element(t.x.begin(), t.x.end());
+    if (cmax < tmax * (1 - 1e-6)) out.complete = false;
+  }
+  out.y = sample(c, t.x);
+  return out;
+}
+
+// Runs jobs (material, target) on `threads` threads. With more than one
+// thread every run is kept to one OpenMP thread: two runs side by side use
+// the two cores better than one run's parallel assembly (small swatches
+// assemble serially anyway).
+std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<std::pair<Material, int>>& jobs,
+                               int threads, std::atomic<int>& counter) {
+  std::vector<TargetRun> out(jobs.size());
+  std::atomic<size_t> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto worker = [&](bool limit_omp) {
+    if (limit_omp) omp_set_num_threads(1);
+    for (size_t i; (i = next++) < jobs.size();) {
+      try {
+        out[i] = run_target(pb, pb.targets[jobs[i].second], jobs[i].first);
+        ++counter;
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+      }
+    }
+  };
+  const int n = std::max(1, std::min<int>(threads, static_cast<int>(jobs.size())));
+  if (n == 1) {
+    worker(false);
+  } else {
+    std::vector<std::thread> pool;
+    for (int k = 0; k < n; ++k) pool.emplace_back(worker, true);
+    for (auto& th : pool) th.join();
+  }
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
+// Residuals and Jacobians of the whole problem, cached by parameter vector:
+// Ceres asks every one-sample residual block in turn at the same point.
+class Evaluator {
+ public:
+  explicit Evaluator(const FitProblem& pb) : pb_(pb) {
+    for (const auto& t : pb.targets) {
+      offset_.push_back(m_);
+      m_ += static_cast<int>(t.x.size());
+    }
+  }
+  int num_residuals() const { return m_; }
+  bool inside(const std::vector<double>& theta) const {
+    for (size_t j = 0; j < theta.size(); ++j) {
+      const ParameterSpec& ps = pb_.parameters[j];
+      if (!(theta[j] >= to_internal(ps, ps.lower) && theta[j] <= to_internal(ps, ps.upper))) return false;
+    }
+    return true;
+  }
+  int simulations() const { return simulations_; }
+
+  struct Entry {
+    std::vector<double> theta;
+    Eigen::VectorXd r;
+    Eigen::MatrixXd J;  // m × p, empty until asked
+    std::vector<int> complete;
+  };
+
+  std::shared_ptr<const Entry> evaluate(const std::vector<double>& theta, bool jacobian) {
+    std::shared_ptr<Entry> e = find(theta);
+    const bool need_r = !e;
+    const bool need_J = jacobian && (!e || e->J.size() == 0);
+    if (!need_r && !need_J) return e;
+    if (!e) {
+      e = std::make_shared<Entry>();
+      e->theta = theta;
+    }
+    const int p = static_cast<int>(pb_.parameters.size());
+    const int T = static_cast<int>(pb_.targets.size());
+    // One batch: the centre (when not cached) and the two-sided runs.
+    std::vector<std::vector<double>> points;
+    if (need_r) points.push_back(theta);
+    std::vector<double> lo(p), hi(p);
+    if (need_J) {
+      for (int j = 0; j < p; ++j) {
+        const ParameterSpec& ps = pb_.parameters[j];
+        const double h = pb_.options.fd_step * (ps.log ? 1.0 : std::max(1.0, std::abs(theta[j])) * 0.1);
+        const double tl = to_internal(ps, ps.lower), tu = to_internal(ps, ps.upper);
+        // One-sided at a bound: central differences would leave the box.
+        hi[j] = std::min(theta[j] + h, tu);
+        lo[j] = std::max(theta[j] - h, tl);
+        std::vector<double> a = theta, b = theta;
+        a[j] = hi[j];
+        b[j] = lo[j];
+        points.push_back(a);
+        points.push_back(b);
+      }
+    }
+    // Jobs: every target at the centre; at the perturbed points only the
+    // targets the parameter enters (-1: skipped, an exactly zero column).
+    std::vector<std::pair<Material, int>> jobs;
+    std::vector<int> job_of(points.size() * T, -1);
+    for (size_t k = 0; k < points.size(); ++k) {
+      const Material m = material_at(pb_, points[k]);
+      const bool centre = need_r && k == 0;
+      const int j = centre ? -1 : static_cast<int>((k - (need_r ? 1 : 0)) / 2);
+      for (int t = 0; t < T; ++t) {
+        if (!centre && !affects(pb_.targets[t], pb_.parameters[j].id)) continue;
+        job_of[k * T + t] = static_cast<int>(jobs.size());
+        jobs.emplace_back(m, t);
+      }
+    }
+    const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
+    // Residuals of target t at point k into r (zero change when skipped).
+    auto fill = [&](size_t k, int t, Eigen::VectorXd& r) {
+      const TargetSpec& ts = pb_.targets[t];
+      const TargetRun& run = runs[job_of[k * T + t]];
+      for (size_t i = 0; i < ts.x.size(); ++i) r[offset_[t] + i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale;
+    };
+    size_t first = 0;
+    if (need_r) {
+      e->r.resize(m_);
+      e->complete.clear();
+      for (int t = 0; t < T; ++t) {
+        fill(0, t, e->r);
+        e->complete.push_back(runs[job_of[t]].complete ? 1 : 0);
+      }
+      first = 1;
+    }
+    if (need_J) {
+      e->J.setZero(m_, p);
+      for (int j = 0; j < p; ++j) {
+        Eigen::VectorXd a = Eigen::VectorXd::Zero(m_), b = Eigen::VectorXd::Zero(m_);
+        for (int t = 0; t < T; ++t) {
+          if (job_of[(first + 2 * j) * T + t] < 0) continue;
+          fill(first + 2 * j, t, a);
+          fill(first + 2 * j + 1, t, b);
+        }
+        e->J.col(j) = (a - b) / (hi[j] - lo[j]);
+      }
+    }
+    if (need_r) cache_.push_front(e);  // (a cached entry is at the front already)
+    if (cache_.size() > 8) cache_.pop_back();
+    return e;
+  }
+
+ private:
+  std::shared_ptr<Entry> find(const std::vector<double>& theta) {
+    // Most recently used first; a hit moves to the front.
+    for (auto it = cache_.begin(); it != cache_.end(); ++it)
+      if ((*it)->theta == theta) {
+        auto e = *it;
+        cache_.erase(it);
+        cache_.push_front(e);
+        return e;
+      }
+    return nullptr;
+  }
+
+  const FitProblem& pb_;
+  int m_ = 0;
+  std::vector<int> offset_;
+  std::deque<std::shared_ptr<Entry>> cache_;
+  std::atomic<int> simulations_{0};
+};
+
+// One residual (one target sample) as a Ceres block over every parameter
+// (one block of size 1 each): per-sample blocks let a robust loss act on
+// single outliers rather than on a target's whole sum.
+class SampleCost : public ceres::CostFunction {
+ public:
+  SampleCost(Evaluator& ev, int index, int p) : ev_(ev), index_(index), p_(p) {
+    set_num_residuals(1);
+    for (int j = 0; j < p; ++j) mutable_parameter_block_sizes()->push_back(1);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    std::vector<double> theta(p_);
+    for (int j = 0; j < p_; ++j) theta[j] = parameters[j][0];
+    if (!ev_.inside(theta)) return false;
+    const auto e = ev_.evaluate(theta, jacobians != nullptr);
+    residuals[0] = e->r[index_];
+    if (!std::isfinite(residuals[0])) return false;
+    if (jacobians)
+      for (int j = 0; j < p_; ++j)
+        if (jacobians[j]) jacobians[j][0] = e->J(index_, j);
+    return true;
+  }
+
+ private:
+  Evaluator& ev_;
+  int index_, p_;
+};
+
+std::string join_names(const FitProblem& pb) {
+  std::string s;
+  for (const auto& p : pb.parameters) s += (s.empty() ? "" : ",") + p.name;
+  return s;
+}
+
+void write_history(h5::File& f, const FitProblem& pb, const std::vector<FitIteration>& h) {
+  f.create_group("/history");
+  const std::uint64_t n = h.size();
+  std::vector<std::int32_t> it;
+  std::vector<double> cost, wall;
+  for (const auto& x : h) it.push_back(x.iteration), cost.push_back(x.cost), wall.push_back(x.wall_s);
+  f.write("/history/iteration", it, {n});
+  f.write("/history/cost", cost, {n});
+  f.write("/history/wall_s", wall, {n}, "s");
+  for (size_t j = 0; j < pb.parameters.size(); ++j) {
+    std::vector<double> v;
+    for (const auto& x : h) v.push_back(x.values[j]);
+    f.write("/history/" + pb.parameters[j].name, v, {n});
+  }
+}
+
+struct Checkpoint {
+  std::vector<double> theta;
+  std::vector<FitIteration> history;
+  double radius = 1e4;
+  double wall_s = 0;
+  int simulations = 0;
+};
+
+void write_checkpoint(const std::string& path, const FitProblem& pb, const Checkpoint& c) {
+  h5::File f = h5::File::create(path);
+  f.attr("/", "format", "knitcal");
+  f.attr("/", "kind", "fit_checkpoint");
+  f.attr("/", "fit_file", pb.source);
+  f.attr("/", "names", join_names(pb));
+  f.attr("/", "trust_region_radius", c.radius);
+  f.attr("/", "wall_s", c.wall_s, "s");
+  f.attr("/", "simulations", static_cast<std::int64_t>(c.simulations));
+  f.write("/theta", c.theta, {c.theta.size()});
+  write_history(f, pb, c.history);
+  f.commit();
+}
+
+Checkpoint read_checkpoint(const std::string& path, const FitProblem& pb) {
+  if (!std::filesystem::exists(path)) throw InputError(path + ": no checkpoint to resume from");
+  const h5::File f = h5::File::open(path);
+  if (!f.has_attr("/", "kind") || f.read_attr_string("/", "kind") != "fit_checkpoint")
+    throw InputError(path + ": not a knitcal fit checkpoint");
+  if (f.read_attr_string("/", "names") != join_names(pb))
+    throw ConfigError(path, "names", f.read_attr_string("/", "names"),
+                      "the checkpoint fits other parameters than " + pb.source + " (" + join_names(pb) + ")");
+  Checkpoint c;
+  c.theta = f.read_doubles("/theta");
+  c.radius = f.read_attr_double("/", "trust_region_radius");
+  c.wall_s = f.read_attr_double("/", "wall_s");
+  c.simulations = static_cast<int>(f.read_attr_int("/", "simulations"));
+  const auto it = f.read_ints("/history/iteration");
+  const auto cost = f.read_doubles("/history/cost");
+  const auto wall = f.read_doubles("/history/wall_s");
+  std::vector<std::vector<double>> vals;
+  for (const auto& p : pb.parameters) vals.push_back(f.read_doubles("/history/" + p.name));
+  for (size_t i = 0; i < it.size(); ++i) {
+    FitIteration h{it[i], cost[i], wall[i], {}};
+    for (const auto& v : vals) h.values.push_back(v[i]);
+    c.history.push_back(h);
+  }
+  for (size_t j = 0; j < pb.parameters.size(); ++j) {
+    const ParameterSpec& p = pb.parameters[j];
+    if (c.theta.size() != pb.parameters.size() || !std::isfinite(c.theta[j]) ||
+        c.theta[j] < to_internal(p, p.lower) - 1e-12 || c.theta[j] > to_internal(p, p.upper) + 1e-12)
+      throw InputError(path + ": checkpoint parameters are outside the fit file's bounds");
+  }
+  return c;
+}
+
+struct ProgressState {
+  Checkpoint cp;
+  double wall_s0 = 0;
+  int simulations0 = 0;
+};
+
+class Progress : public ceres::IterationCallback {
+ public:
+  Progress(const FitProblem& pb, const FitRunOptions& run, const std::vector<double>& theta, ProgressState& state,
+           Evaluator& ev, int offset, int max_iterations, Clock::time_point t0)
+      : pb_(pb), run_(run), theta_(theta), state_(state), ev_(ev), offset_(offset), max_(max_iterations), t0_(t0) {}
+
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    const double wall = state_.wall_s0 + std::chrono::duration<double>(Clock::now() - t0_).count();
+    // Iteration 0 of a resumed solve repeats the checkpoint's last point.
+    if (!(offset_ > 0 && s.iteration == 0)) {
+      FitIteration h;
+      h.iteration = offset_ + s.iteration;
+      h.cost = s.cost;
+      h.wall_s = wall;
+      for (size_t j = 0; j < theta_.size(); ++j) h.values.push_back(to_natural(pb_.parameters[j], theta_[j]));
+      state_.cp.history.push_back(h);
+    }
+    state_.cp.theta = theta_;
+    state_.cp.radius = s.trust_region_radius;
+    state_.cp.wall_s = wall;
+    state_.cp.simulations = state_.simulations0 + ev_.simulations();
+    if (!run_.checkpoint.empty()) write_checkpoint(run_.checkpoint, pb_, state_.cp);
+    if (run_.log) {
+      const int done = offset_ + s.iteration;
+      char line[512];
+      std::string values;
+      for (size_t j = 0; j < theta_.size(); ++j) {
+        char v[64];
+        std::snprintf(v, sizeof v, "%s%s=%.4g", j ? ", " : "", pb_.parameters[j].name.c_str(),
+                      to_natural(pb_.parameters[j], theta_[j]));
+        values += v;
+      }
+      const double per = done > 0 ? (wall - state_.cp.history.front().wall_s) / std::max(1, done) : 0;
+      std::snprintf(line, sizeof line,
+                    "fit: iteration %d/%d, cost %.6g%s, %s; %.0f s elapsed, %d simulations, at most %.0f s left",
+                    done, max_, s.cost, s.iteration > 0 && !s.step_is_successful ? " (step rejected)" : "",
+                    values.c_str(), wall, state_.cp.simulations, per * std::max(0, max_ - done));
+      run_.log(line);
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const FitProblem& pb_;
+  const FitRunOptions& run_;
+  const std::vector<double>& theta_;
+  ProgressState& state_;
+  Evaluator& ev_;
+  int offset_, max_;
+  Clock::time_point t0_;
+};
+
+}  // namespace
+
+std::vector<std::vector<double>> simulate_targets(const FitProblem& pb, const Material& material,
+                                                  std::vector<int>* complete) {
+  std::vector<std::pair<Material, int>> jobs;
+  for (size_t t = 0; t < pb.targets.size(); ++t) jobs.emplace_back(material, static_cast<int>(t));
+  std::atomic<int> counter{0};
+  const auto runs = run_all(pb, jobs, pb.options.threads, counter);
+  std::vector<std::vector<double>> out;
+  if (complete) complete->clear();
+  for (const auto& r : runs) {
+    out.push_back(r.y);
+    if (complete) complete->push_back(r.complete ? 1 : 0);
+  }
+  return out;
+}
+
+FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
+  const auto t0 = Clock::now();
+  const int p = static_cast<int>(pb.parameters.size());
+  std::vector<double> theta(p);
+  for (int j = 0; j < p; ++j) theta[j] = to_internal(pb.parameters[j], pb.parameters[j].start);
+  const int max_iterations = run.max_iterations.value_or(pb.options.max_iterations);
+
+  ProgressState state;
+  int offset = 0;
+  double radius = 1e4;  // Ceres' default initial trust region
+  FitResult res;
+  if (run.resume) {
+    Checkpoint c = read_checkpoint(run.checkpoint, pb);
+    theta = c.theta;
+    radius = c.radius;
+    offset = c.history.empty() ? 0 : c.history.back().iteration;
+    state.wall_s0 = c.wall_s;
+    state.simulations0 = c.simulations;
+    state.cp = std::move(c);
+    res.resumed = true;
+    if (run.log)
+      run.log("fit: resuming from " + run.checkpoint + " at iteration " + std::to_string(offset));
+  }
+
+  Evaluator ev(pb);
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  std::vector<double*> blocks;
+  for (int j = 0; j < p; ++j) blocks.push_back(&theta[j]);
+  // Bounds are not given to Ceres: for a bounds-constrained problem its
+  // trust-region minimizer line-searches rejected steps with gradient
+  // evaluations (2p protocol runs each). A step outside the box is instead
+  // an invalid evaluation (SampleCost returns false), which Ceres rejects
+  // and answers with a smaller trust region.
+  for (int j = 0; j < p; ++j) problem.AddParameterBlock(blocks[j], 1);
+  for (int i = 0; i < ev.num_residuals(); ++i) {
+    ceres::LossFunction* loss = nullptr;
+    if (pb.options.loss == "huber") loss = new ceres::HuberLoss(pb.options.loss_scale);
+    if (pb.options.loss == "cauchy") loss = new ceres::CauchyLoss(pb.options.loss_scale);
+    problem.AddResidualBlock(new SampleCost(ev, i, p), loss, blocks);
+  }
+
+  ceres::Solver::Options so;
+  so.minimizer_type = ceres::TRUST_REGION;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = std::max(0, max_iterations - offset);
+  so.function_tolerance = pb.options.tolerance;
+  // The step-size test applies to rejected steps too: kept far tighter than
+  // the cost test, so that a run of rejected steps early on (radius
+  // shrinking) does not end the fit before it has moved.
+  so.parameter_tolerance = 1e-3 * pb.options.tolerance;
+  so.gradient_tolerance = 1e-12;
+  so.initial_trust_region_radius = radius;
+  so.num_threads = 1;  // residual blocks share one cached evaluation; runs are parallel inside it
+  so.logging_type = ceres::SILENT;
+  so.update_state_every_iteration = true;
+  Progress progress(pb, run, theta, state, ev, offset, max_iterations, t0);
+  so.callbacks.push_back(&progress);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+
+  // Best point, its residuals and Jacobian (cached by the last iteration).
+  const auto e = ev.evaluate(theta, true);
+  const int m = ev.num_residuals();
+  res.cost = 0.5 * e->r.squaredNorm();
+  res.converged = summary.termination_type == ceres::CONVERGENCE;
+  res.message = summary.message;
+  if (so.max_num_iterations == 0) res.message = "no iterations left (max_iterations reached before resuming)";
+
+  // Covariance of θ: (JᵀJ)⁺ by Ceres' DENSE_SVD (rank-deficient problems
+  // survive: near-null directions are dropped), scaled by the residual
+  // variance σ² = 2·cost/(m − p) since the residuals are not whitened.
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(p, p, std::numeric_limits<double>::quiet_NaN());
+  res.residual_sigma = m > p ? std::sqrt(2 * res.cost / (m - p)) : 0.0;
+  {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.null_space_rank = -1;
+    co.min_reciprocal_condition_number = 1e-14;
+    co.apply_loss_function = true;
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    for (int a = 0; a < p; ++a)
+      for (int b = a; b < p; ++b) pairs.emplace_back(blocks[a], blocks[b]);
+    if (covariance.Compute(pairs, &problem)) {
+      for (int a = 0; a < p; ++a)
+        for (int b = a; b < p; ++b) {
+          double c = 0;
+          covariance.GetCovarianceBlock(blocks[a], blocks[b], &c);
+          cov(a, b) = cov(b, a) = c * res.residual_sigma * res.residual_sigma;
+        }
+    }
+  }
+
+  // Determined: a Jacobian column that is (numerically) zero, or a
+  // parameter with weight in a near-null direction of the column-scaled J,
+  // is not determined by these targets (damping from quasi-static runs:
+  // its columns are exactly zero since those runs have no damping).
+  const Eigen::MatrixXd& J = e->J;
+  Eigen::VectorXd norms(p);
+  for (int j = 0; j < p; ++j) norms[j] = J.col(j).norm();
+  const double top = norms.size() ? norms.maxCoeff() : 0;
+  std::vector<int> determined(p, 1);
+  std::vector<int> live;
+  for (int j = 0; j < p; ++j) {
+    if (!(norms[j] > 1e-9 * top) || !(norms[j] > 0)) determined[j] = 0;
+    else live.push_back(j);
+  }
+  if (!live.empty()) {
+    Eigen::MatrixXd Js(m, live.size());
+    for (size_t k = 0; k < live.size(); ++k) Js.col(k) = J.col(live[k]) / norms[live[k]];
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(Js, Eigen::ComputeThinV);
+    const Eigen::VectorXd s = svd.singularValues();
+    for (int k = 0; k < s.size(); ++k)
+      if (s[k] < 1e-6 * s[0])
+        for (size_t q = 0; q < live.size(); ++q)
+          if (std::abs(svd.matrixV()(q, k)) > 0.3) determined[live[q]] = 0;
+  }
+
+  res.simulations = state.simulations0 + ev.simulations();
+  for (int j = 0; j < p; ++j) {
+    const ParameterSpec& ps = pb.parameters[j];
+    res.names.push_back(ps.name);
+    const double v = to_natural(ps, theta[j]);
+    res.value.push_back(v);
+    res.start.push_back(ps.start);
+    res.lower.push_back(ps.lower);
+    res.upper.push_back(ps.upper);
+    if (!(std::isfinite(cov(j, j)) && cov(j, j) > 0)) determined[j] = 0;
+    // σ_k ≈ k · σ_ln k for log parameters (first order).
+    const double sd = determined[j] ? std::sqrt(cov(j, j)) * (ps.log ? v : 1.0)
+                                    : std::numeric_limits<double>::quiet_NaN();
+    res.std.push_back(sd);
+  }
+  res.determined = determined;
+  res.correlation.assign(p, std::vector<double>(p, std::numeric_limits<double>::quiet_NaN()));
+  for (int a = 0; a < p; ++a)
+    for (int b = 0; b < p; ++b)
+      if (determined[a] && determined[b]) res.correlation[a][b] = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
+
+  int off = 0;
+  for (size_t t = 0; t < pb.targets.size(); ++t) {
+    const TargetSpec& ts = pb.targets[t];
+    TargetFit tf;
+    tf.name = ts.name;
+    tf.x_name = ts.x_name;
+    tf.y_name = ts.y_name;
+    tf.x = ts.x;
+    tf.y_target = ts.y;
+    double ss = 0;
+    for (size_t i = 0; i < ts.x.size(); ++i) {
+      const double y = ts.y[i] + e->r[off + i] * ts.scale / ts.weight;
+      tf.y_fit.push_back(y);
+      ss += (y - ts.y[i]) * (y - ts.y[i]);
+    }
+    tf.rms = std::sqrt(ss / ts.x.size());
+    tf.relative_rms = tf.rms / ts.scale;
+    tf.complete = e->complete.empty() || e->complete[t];
+    off += static_cast<int>(ts.x.size());
+    res.targets.push_back(tf);
+  }
+  res.history = state.cp.history;
+  res.wall_s = state.wall_s0 + std::chrono::duration<double>(Clock::now() - t0).count();
+  if (!run.checkpoint.empty()) {
+    state.cp.theta = theta;
+    state.cp.wall_s = res.wall_s;
+    state.cp.simulations = res.simulations;
+    write_checkpoint(run.checkpoint, pb, state.cp);
+  }
+  return res;
+}
+
+}  // namespace knitcal

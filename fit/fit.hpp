@@ -1,0 +1,161 @@
+#pragma once
+// Least-squares fits of material parameters to target curves (issue 5):
+// a FIT.toml names a swatch, start material, the free parameters with their
+// bounds, and target curves, each with the protocol that reproduces it. The
+// fit runs Ceres' trust-region Levenberg–Marquardt on
+//
+//   r_i = (y_sim(x_i) − y_i) · weight / scale_target,
+//
+// stiffness-like parameters in log space (they span decades), μ linear;
+// Jacobians by central differences, the 2p runs of one Jacobian evaluated in
+// parallel. Uncertainty from ceres::Covariance (DENSE_SVD) scaled by the
+// residual variance, with a `determined` flag per parameter.
+//
+// File format (every key checked; errors are ConfigError naming the fit
+// file, the key and the value):
+//
+//   [swatch]   the swatch table of sim/swatch_spec.hpp (preset, pattern, ...)
+//   [material] the material table of sim/material.hpp (start values)
+//   [[parameters]]  name = "k_b" | "k_w" | "mu" | "alpha" | "beta" | "Y" | "k_f"
+//                   lower, upper (natural units), optional start, optional
+//                   log = true|false (default: true except for mu)
+//   [[targets]]     name, curve = "path.csv" | "path.h5" (relative paths: the
+//                   fit file's folder first, then the current folder),
+//                   protocol = "tensile" | { protocol = "tensile", ... } (a
+//                   [protocol]-style inline table), direction, set = ["k=v"],
+//                   effects = "-friction" (applied to protocol_effects),
+//                   x_column, y_column (CSV), data = "force" | "recovery"
+//                   (which simulated curve: the protocol curve, or a release
+//                   run's recovery, time_s vs strain), branch = "load"|"unload",
+//                   weight (1), scale = "rms" | "max", x_min, x_max (crop),
+//                   force_headroom (4: tensile max_force = headroom · max |y|)
+//   [fit]           loss = "none"|"huber"|"cauchy", loss_scale, max_iterations,
+//                   jacobian = "central" (| "analytic": not available, see
+//                   fit/README.md), tolerance, fd_step, threads
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "protocols/curve.hpp"
+#include "protocols/protocol.hpp"
+#include "sim/effects.hpp"
+#include "sim/material.hpp"
+#include "sim/swatch_spec.hpp"
+
+namespace knitcal {
+
+enum class FitParameter { BendingStiffness, WrappingStiffness, Friction, Alpha, Beta, Youngs, FrictionStiffness };
+
+// "k_b" → BendingStiffness, ...; throws ConfigError(source, key, name, ...).
+FitParameter parse_fit_parameter(const std::string& name, const std::string& source, const std::string& key);
+std::string to_string(FitParameter p);
+double get_parameter(const Material& m, FitParameter p);
+void set_parameter(Material& m, FitParameter p, double value);
+
+struct ParameterSpec {
+  FitParameter id = FitParameter::BendingStiffness;
+  std::string name;            // as in the file ("k_b")
+  double lower = 0, upper = 0; // natural units
+  double start = 0;            // natural units (material value unless given)
+  bool log = true;             // fitted as ln(value)
+};
+
+enum class CurveData { Force, Recovery };  // protocol curve or release recovery
+
+struct TargetSpec {
+  std::string name;
+  ProtocolOptions protocol;    // as run (fit defaults, then the file's keys)
+  Effects effects;
+  CurveData data = CurveData::Force;
+  Branch branch = Branch::Load;
+  std::string curve_path;      // resolved
+  std::string x_name, y_name;  // unit-named columns of the target
+  std::vector<double> x, y;    // target samples (branch, cropped)
+  double weight = 1;
+  double scale = 1;            // RMS or max |y|
+  std::string scale_kind = "rms";
+};
+
+struct FitOptions {
+  std::string loss = "none";   // none, huber, cauchy
+  double loss_scale = 1;       // in units of the scaled residual
+  int max_iterations = 30;
+  std::string jacobian = "central";
+  double tolerance = 1e-5;     // Ceres function and parameter tolerances (the objective has a noise floor: Newton tolerance)
+  double fd_step = 1e-2;       // central-difference step: in ln(k) for log parameters, absolute for linear
+  int threads = 2;             // concurrent protocol runs
+};
+
+struct FitProblem {
+  std::string source;          // the fit file
+  SwatchSpec swatch;
+  Material material;           // start (the parameters' starts applied)
+  std::vector<ParameterSpec> parameters;
+  std::vector<TargetSpec> targets;
+  FitOptions options;
+};
+
+// Reads and validates a fit file (see the format above).
+FitProblem load_fit_file(const std::string& path);
+// `dir` resolves relative curve paths (then the current directory).
+FitProblem parse_fit_toml(const std::string& text, const std::string& source, const std::string& dir);
+
+// Reads one target curve (CSV or a `knitcal run` HDF5). Exposed for tests.
+Curve read_target_curve(const std::string& path, CurveData data, const std::string& x_column,
+                        const std::string& y_column, const std::string& source, const std::string& key);
+
+struct FitIteration {
+  int iteration = 0;
+  double cost = 0;
+  double wall_s = 0;
+  std::vector<double> values;  // natural units
+};
+
+struct TargetFit {
+  std::string name, x_name, y_name;
+  std::vector<double> x, y_target, y_fit;
+  double rms = 0;              // RMS of y_fit − y_target, units of y
+  double relative_rms = 0;     // rms / scale
+  bool complete = true;        // the simulation covered the target range
+};
+
+struct FitResult {
+  std::vector<std::string> names;
+  std::vector<double> value, std, start, lower, upper;  // natural units; std NaN when undetermined
+  std::vector<int> determined;
+  std::vector<std::vector<double>> correlation;          // p × p (NaN rows for undetermined)
+  std::vector<FitIteration> history;
+  std::vector<TargetFit> targets;
+  bool converged = false;
+  std::string message;         // Ceres' termination message
+  double cost = 0;
+  int simulations = 0;
+  double wall_s = 0;
+  double residual_sigma = 0;   // √(2 cost / (m − p)): the residual scale the covariance uses
+  bool resumed = false;
+};
+
+struct FitRunOptions {
+  std::string checkpoint;      // written after every iteration when not empty
+  bool resume = false;         // start from `checkpoint`
+  std::optional<int> max_iterations;
+  std::function<void(const std::string&)> log;  // progress lines (stderr in the command)
+};
+
+// Runs the fit. Throws InputError / NumericalError.
+FitResult run_fit(const FitProblem& problem, const FitRunOptions& run = {});
+
+// Simulated curves of every target at `material` (residual scaffolding,
+// exposed for tests): y at each target x, with extrapolation beyond the
+// simulated range.
+std::vector<std::vector<double>> simulate_targets(const FitProblem& problem, const Material& material,
+                                                  std::vector<int>* complete = nullptr);
+
+// Result file: root attrs format = "knitcal", kind = "fit", command; /fit,
+// /history, /targets/NAME (see fit/README.md). Temporary file renamed.
+void write_fit_result(const std::string& path, const FitProblem& problem, const FitResult& result,
+                      const std::string& command);
+std::string fit_json(const FitResult& result);
+
+}  // namespace knitcal

@@ -1,0 +1,181 @@
+// The fit file reader: one test per kind of bad input (each a ConfigError
+// naming the file, the key and the value), and what a good file turns into
+// (protocol driven over the target's range, units, scale). No simulations.
+#include "fit/fit.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "sim/errors.hpp"
+
+namespace knitcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+class FitConfig : public testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("knitcal_fit_config_" + std::string(testing::UnitTest::GetInstance()->current_test_info()->name()) +
+            "_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    write("good.csv", "strain,force_N_per_m\n0.05,1\n0.1,2\n0.2,5\n0.3,12\n");
+    write("shear.csv", "shear_angle_deg,force_N_per_m\n1,0.5\n2,1\n4,2.5\n");
+    write("nan.csv", "strain,force_N_per_m\n0.1,1\n0.2,nan\n0.3,3\n");
+    write("nonmono.csv", "strain,force_N_per_m\n0.1,1\n0.3,2\n0.2,3\n");
+    write("few.csv", "strain,force_N_per_m\n0.1,1\n0.2,2\n");
+    write("real.csv", "strain,stress_N_per_m_mean,stress_N_per_m_std,n_videos\n0,0.1,0.1,4\n0.1,3,1,4\n0.2,8,1,4\n"
+                      "0.4,30,2,4\n");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  void write(const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; }
+
+  static std::string base(const std::string& parameters, const std::string& targets, const std::string& fit = "") {
+    return "[swatch]\npreset = \"sweater\"\npattern = \"garter\"\ncourses = 4\nwales = 4\n\n"
+           "[material]\npreset = \"sweater\"\n\n" +
+           parameters + "\n" + targets + "\n" + fit;
+  }
+  static std::string kb(const std::string& extra = "") {
+    return "[[parameters]]\nname = \"k_b\"\nlower = 1e-10\nupper = 1e-7\n" + extra;
+  }
+  static std::string target(const std::string& curve, const std::string& extra = "") {
+    return "[[targets]]\nname = \"t\"\nprotocol = \"tensile\"\ndirection = \"wale\"\ncurve = \"" + curve + "\"\n" +
+           extra;
+  }
+
+  FitProblem load(const std::string& text) {
+    write("fit.toml", text);
+    return load_fit_file((dir_ / "fit.toml").string());
+  }
+
+  // Loading must fail with a ConfigError whose key contains `key` and whose
+  // message contains every one of `words`.
+  void expect_error(const std::string& text, const std::string& key, const std::vector<std::string>& words) {
+    try {
+      load(text);
+      FAIL() << "no error for key " << key;
+    } catch (const ConfigError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(e.key().find(key), std::string::npos) << what;
+      EXPECT_NE(what.find("fit.toml"), std::string::npos) << what;
+      for (const auto& w : words) EXPECT_NE(what.find(w), std::string::npos) << "missing '" << w << "' in: " << what;
+    }
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(FitConfig, GoodFileDrivesTheProtocolOverTheTargetRange) {
+  const FitProblem pb = load(base(kb("start = 3e-9\n"), target("good.csv")));
+  ASSERT_EQ(pb.parameters.size(), 1u);
+  EXPECT_TRUE(pb.parameters[0].log);
+  EXPECT_DOUBLE_EQ(pb.material.bending_stiffness_N_m2, 3e-9);
+  ASSERT_EQ(pb.targets.size(), 1u);
+  const TargetSpec& t = pb.targets[0];
+  EXPECT_EQ(t.x.size(), 4u);
+  EXPECT_NEAR(t.protocol.max_strain, 0.3, 1e-6);
+  EXPECT_EQ(t.protocol.max_force_N_per_m, 1e9);
+  EXPECT_FALSE(t.protocol.unload);
+  EXPECT_FALSE(t.effects.inertia);
+  EXPECT_NEAR(t.scale, std::sqrt((1 + 4 + 25 + 144) / 4.0), 1e-12);
+}
+
+TEST_F(FitConfig, RealMeanColumnsAndCropping) {
+  const FitProblem pb = load(base(kb(), target("real.csv", "y_column = \"stress_N_per_m_mean\"\nx_max = 0.3\n"
+                                                             "set = [\"load_steps=12\"]\neffects = \"-friction\"\n")));
+  const TargetSpec& t = pb.targets[0];
+  EXPECT_EQ(t.x.size(), 3u);
+  EXPECT_EQ(t.protocol.load_steps, 12);
+  EXPECT_FALSE(t.effects.friction);
+  EXPECT_NEAR(t.protocol.max_strain, 0.2, 1e-6);
+}
+
+TEST_F(FitConfig, NaNInTarget) { expect_error(base(kb(), target("nan.csv")), "targets[0].curve", {"nan.csv", "nan"}); }
+
+TEST_F(FitConfig, NonMonotoneTarget) {
+  expect_error(base(kb(), target("nonmono.csv")), "targets[0].curve", {"nonmono.csv", "0.2"});
+}
+
+TEST_F(FitConfig, TooFewSamples) {
+  expect_error(base(kb(), target("few.csv")), "targets[0].curve", {"too few samples", "2"});
+  expect_error(base(kb(), target("good.csv", "x_min = 0.25\n")), "targets[0].curve", {"too few samples"});
+}
+
+TEST_F(FitConfig, MismatchedUnits) {
+  // A shear target must be force_N_per_m against shear_angle_deg.
+  expect_error(base(kb(), "[[targets]]\nname = \"s\"\nprotocol = \"shear\"\ncurve = \"good.csv\"\n"),
+               "targets[0].curve", {"strain", "deg", "shear_angle_deg"});
+  // And a tensile target not against degrees.
+  expect_error(base(kb(), target("shear.csv")), "targets[0].curve", {"shear_angle_deg", "'1'"});
+  // The std column of a mean file is N/m too, but a count is not.
+  expect_error(base(kb(), target("real.csv", "y_column = \"n_videos\"\n")), "targets[0]", {"n_videos"});
+}
+
+TEST_F(FitConfig, BoundsAndStart) {
+  expect_error(base("[[parameters]]\nname = \"k_b\"\nlower = 1e-7\nupper = 1e-9\n", target("good.csv")),
+               "parameters[0].upper", {"must exceed lower", "1e-09"});
+  expect_error(base("[[parameters]]\nname = \"k_b\"\nlower = 1e-9\nupper = 1e-9\n", target("good.csv")),
+               "parameters[0].upper", {"must exceed lower"});
+  expect_error(base(kb("start = 1e-6\n"), target("good.csv")), "parameters[0].start", {"outside", "1e-06"});
+  // The start taken from [material] must lie inside the bounds too.
+  expect_error(base("[[parameters]]\nname = \"k_b\"\nlower = 1e-8\nupper = 1e-7\n", target("good.csv")),
+               "parameters[0]", {"the start from [material]", "1.767e-09"});
+  expect_error(base("[[parameters]]\nname = \"k_w\"\nlower = 0\nupper = 1\n", target("good.csv")),
+               "parameters[0].lower", {"log parameter"});
+}
+
+TEST_F(FitConfig, UnknownParameterAndKeys) {
+  expect_error(base("[[parameters]]\nname = \"stiffness\"\nlower = 1\nupper = 2\n", target("good.csv")),
+               "parameters[0].name", {"unknown parameter", "stiffness", "k_b, k_w, mu"});
+  expect_error(base(kb() + kb(), target("good.csv")), "parameters[1].name", {"twice"});
+  expect_error(base(kb("lowr = 1\n"), target("good.csv")), "parameters[0].lowr", {"unknown key"});
+  expect_error(base(kb(), target("good.csv", "wieght = 2\n")), "targets[0].wieght", {"did you mean"});
+  expect_error(base(kb(), target("good.csv"), "[fitting]\n"), "fitting", {"unknown table"});
+}
+
+TEST_F(FitConfig, TargetOptions) {
+  expect_error(base(kb(), target("missing.csv")), "targets[0].curve", {"missing.csv", "not found"});
+  expect_error(base(kb(), target("good.csv", "weight = 0\n")), "targets[0].weight", {"positive"});
+  expect_error(base(kb(), target("good.csv", "scale = \"mean\"\n")), "targets[0].scale", {"rms"});
+  expect_error(base(kb(), target("good.csv", "set = [\"load_stepz=3\"]\n")), "targets[0].set[0]",
+               {"load_stepz", "unknown protocol key"});
+  expect_error(base(kb(), target("good.csv", "set = [\"load_steps=1\"]\n")), "targets[0].protocol.load_steps",
+               {"[2, 100000]"});
+  expect_error(base(kb(), target("good.csv", "data = \"recovery\"\n")), "targets[0].data", {"release"});
+  expect_error(base(kb(), target("good.csv", "effects = \"-bogus\"\n")), "targets[0].effects", {"bogus"});
+  expect_error(base(kb(), "[[targets]]\nname = \"t\"\nprotocol = { protocol = \"tensile\", max_strian = 1 }\n"
+                          "curve = \"good.csv\"\n"),
+               "targets[0].protocol.max_strian", {"unknown protocol key"});
+  expect_error(base(kb(), "[[targets]]\nname = \"t\"\nprotocol = \"relax\"\ncurve = \"good.csv\"\n"),
+               "targets[0].protocol", {"relax"});
+}
+
+TEST_F(FitConfig, FitOptions) {
+  expect_error(base(kb(), target("good.csv"), "[fit]\nloss = \"l1\"\n"), "fit.loss", {"huber", "l1"});
+  expect_error(base(kb(), target("good.csv"), "[fit]\nloss_scale = -1\n"), "fit.loss_scale", {"positive"});
+  expect_error(base(kb(), target("good.csv"), "[fit]\njacobian = \"analytic\"\n"), "fit.jacobian",
+               {"hook", "central"});
+  expect_error(base(kb(), target("good.csv"), "[fit]\nmax_iterations = -2\n"), "fit.max_iterations", {"-2"});
+  expect_error(base(kb(), target("good.csv"), "[fit]\nfd_step = 2.0\n"), "fit.fd_step", {"2.0"});
+}
+
+TEST_F(FitConfig, InlineProtocolTableAndRelativePaths) {
+  fs::create_directories(dir_ / "sub");
+  write("sub/here.csv", "strain,force_N_per_m\n0.1,1\n0.2,2\n0.3,4\n");
+  // Relative to the fit file's folder first.
+  write("sub/fit.toml", base(kb(), "[[targets]]\nname = \"t\"\nprotocol = { protocol = \"tensile\", direction = "
+                                   "\"course\", load_steps = 9 }\ncurve = \"here.csv\"\n"));
+  const FitProblem pb = load_fit_file((dir_ / "sub/fit.toml").string());
+  EXPECT_EQ(pb.targets[0].protocol.direction, Direction::Course);
+  EXPECT_EQ(pb.targets[0].protocol.load_steps, 9);
+  EXPECT_EQ(fs::path(pb.targets[0].curve_path).filename(), "here.csv");
+}
+
+}  // namespace
+}  // namespace knitcal

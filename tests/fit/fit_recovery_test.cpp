@@ -1,0 +1,157 @@
+// Fits on synthetic targets (data/fits/recovery.toml: 4 × 4 garter, wale and
+// course tensile from k_b = 5e-9 N·m², k_w = 0.03 N with 1 % noise, seed
+// 20240501, start 3× off): recovery within 5 % with a std that covers the
+// error; damping flagged undetermined from quasi-static targets; checkpoint
+// and resume reach the same answer as one uninterrupted fit. The measured
+// figures are printed.
+#include "fit/fit.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "sim/errors.hpp"
+#include "sim/hdf5_io.hpp"
+
+namespace knitcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kTrueKb = 5e-9, kTrueKw = 0.03;
+
+FitProblem recovery_problem() {
+  return load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery.toml");
+}
+
+fs::path temp(const std::string& name) {
+  return fs::temp_directory_path() / ("knitcal_fit_" + name + "_" + std::to_string(::getpid()));
+}
+
+TEST(FitRecovery, RecoversBendingAndWrappingWithin5Percent) {
+  const FitProblem pb = recovery_problem();
+  const fs::path out = temp("recovery.h5");
+  FitRunOptions run;
+  run.checkpoint = out.string() + ".checkpoint";
+  const FitResult r = run_fit(pb, run);
+  write_fit_result(out.string(), pb, r, "test");
+  ASSERT_EQ(r.names, (std::vector<std::string>{"k_b", "k_w"}));
+  const double truth[2] = {kTrueKb, kTrueKw};
+  for (int j = 0; j < 2; ++j) {
+    const double err = r.value[j] - truth[j];
+    std::printf("[measured] %s = %.6g (truth %.6g, start %.3g): error %+.3f %%, std %.3g (%.3f %%), |error|/std %.2f\n",
+                r.names[j].c_str(), r.value[j], truth[j], r.start[j], 100 * err / truth[j], r.std[j],
+                100 * r.std[j] / truth[j], std::abs(err) / r.std[j]);
+    EXPECT_LT(std::abs(err) / truth[j], 0.05) << r.names[j];
+    EXPECT_TRUE(r.determined[j]);
+    // The reported std covers the error (3σ: a 99.7 % interval).
+    EXPECT_LT(std::abs(err), 3 * r.std[j]) << r.names[j];
+  }
+  for (const auto& t : r.targets) {
+    std::printf("[measured] target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(), 100 * t.relative_rms);
+    EXPECT_LT(t.relative_rms, 0.03);
+    EXPECT_TRUE(t.complete);
+  }
+  std::printf("[measured] %zu iterations, %d simulations, %.1f s, converged %d (%s)\n",
+              r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s,
+              r.converged, r.message.c_str());
+  // (Not required to "converge" by Ceres' tests: near the optimum the cost
+  // has a noise floor from the Newton tolerance, and LM may end on rejected
+  // steps at max_iterations; the answer is what is checked.)
+  EXPECT_LT(std::abs(r.correlation[0][1]), 1.0);
+
+  // The result file's layout.
+  const h5::File f = h5::File::open(out.string());
+  EXPECT_EQ(f.read_attr_string("/", "format"), "knitcal");
+  EXPECT_EQ(f.read_attr_string("/", "kind"), "fit");
+  EXPECT_EQ(f.read_attr_string("/fit", "names"), "k_b,k_w");
+  for (const char* d : {"value", "std", "start", "lower", "upper"}) EXPECT_EQ(f.read_doubles(std::string("/fit/") + d).size(), 2u);
+  EXPECT_EQ(f.read_ints("/fit/determined").size(), 2u);
+  EXPECT_EQ(f.read_doubles("/fit/correlation").size(), 4u);
+  EXPECT_EQ(f.read_ints("/history/iteration").size(), r.history.size());
+  EXPECT_EQ(f.read_doubles("/history/k_b").size(), r.history.size());
+  EXPECT_EQ(f.read_doubles("/targets/wale/y_fit").size(), pb.targets[0].x.size());
+  EXPECT_GT(f.read_attr_double("/targets/course", "relative_rms"), 0);
+  fs::remove(out);
+  fs::remove(run.checkpoint);
+}
+
+// Damping cannot be seen in quasi-static runs (no inertia, no damping): its
+// Jacobian columns are exactly zero; alpha and beta must come out
+// undetermined (std NaN), not "fitted", while k_b stays determined.
+TEST(FitRecovery, DampingFromQuasiStaticTargetsIsUndetermined) {
+  FitProblem pb = recovery_problem();
+  pb.targets.pop_back();  // the wale target is enough
+  pb.parameters.pop_back();
+  for (FitParameter id : {FitParameter::Alpha, FitParameter::Beta}) {
+    ParameterSpec p;
+    p.id = id;
+    p.name = to_string(id);
+    p.lower = id == FitParameter::Alpha ? 0.1 : 1e-4;
+    p.upper = id == FitParameter::Alpha ? 1000 : 1.0;
+    p.start = get_parameter(pb.material, id);
+    pb.parameters.push_back(p);
+  }
+  FitRunOptions run;
+  run.max_iterations = 1;
+  const FitResult r = run_fit(pb, run);
+  ASSERT_EQ(r.names, (std::vector<std::string>{"k_b", "alpha", "beta"}));
+  std::printf("[measured] determined: k_b %d, alpha %d, beta %d; std k_b %.3g, alpha %g, beta %g\n", r.determined[0],
+              r.determined[1], r.determined[2], r.std[0], r.std[1], r.std[2]);
+  EXPECT_TRUE(r.determined[0]);
+  EXPECT_FALSE(r.determined[1]);
+  EXPECT_FALSE(r.determined[2]);
+  EXPECT_TRUE(std::isnan(r.std[1]));
+  EXPECT_TRUE(std::isnan(r.std[2]));
+  EXPECT_TRUE(std::isfinite(r.std[0]));
+  // Untouched: no gradient, no step.
+  EXPECT_NEAR(r.value[1], r.start[1], 1e-12 * r.start[1]);
+  EXPECT_NEAR(r.value[2], r.start[2], 1e-12 * r.start[2]);
+}
+
+// A fit cut short by max_iterations and resumed from its checkpoint ends
+// where one uninterrupted fit ends. (One parameter, one target: quick.)
+TEST(FitRecovery, CheckpointAndResumeGiveTheSameAnswer) {
+  FitProblem pb = recovery_problem();
+  pb.targets.pop_back();
+  pb.parameters.pop_back();
+  pb.material.wrapping_stiffness_N = kTrueKw;
+  const fs::path cp = temp("resume.checkpoint");
+  FitRunOptions whole;
+  const FitResult a = run_fit(pb, whole);
+
+  FitRunOptions first;
+  first.checkpoint = cp.string();
+  first.max_iterations = 2;
+  const FitResult b1 = run_fit(pb, first);
+  ASSERT_TRUE(fs::exists(cp));
+  EXPECT_EQ(b1.history.back().iteration, 2);
+  FitRunOptions second;
+  second.checkpoint = cp.string();
+  second.resume = true;
+  const FitResult b = run_fit(pb, second);
+  std::printf("[measured] uninterrupted k_b %.8g (%zu history rows); interrupted at 2 + resumed k_b %.8g (%zu rows)\n",
+              a.value[0], a.history.size(), b.value[0], b.history.size());
+  EXPECT_TRUE(b.resumed);
+  EXPECT_EQ(a.converged, b.converged);
+  EXPECT_NEAR(b.value[0], a.value[0], 1e-3 * a.value[0]);
+  EXPECT_NEAR(b.cost, a.cost, 1e-3 * a.cost + 1e-12);
+  // The history continues: iterations 0, 1, 2 from the first part, then on.
+  ASSERT_GE(b.history.size(), 3u);
+  for (size_t i = 0; i < b.history.size(); ++i) EXPECT_EQ(b.history[i].iteration, static_cast<int>(i));
+  EXPECT_GE(b.wall_s, b1.wall_s);
+
+  // A checkpoint of other parameters is refused.
+  FitProblem other = pb;
+  other.parameters[0].name = "k_w";
+  other.parameters[0].id = FitParameter::WrappingStiffness;
+  EXPECT_THROW(run_fit(other, second), InputError);
+  fs::remove(cp);
+}
+
+}  // namespace
+}  // namespace knitcal
