@@ -17,6 +17,7 @@ void register_report(CLI::App& app);
 void register_export(CLI::App& app);
 void register_fit(CLI::App& app);
 // `knitcal study accuracy|stability|effects` (apps/study_command.cpp).
+void register_study(CLI::App& app);
 
 void set_selected(std::function<int()> body);
 int run_selected();

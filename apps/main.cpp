@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   knitcal::app::register_report(app);
   knitcal::app::register_export(app);
   knitcal::app::register_fit(app);
+  knitcal::app::register_study(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,401 @@
+// knitcal study accuracy: what the knobs that trade accuracy for time buy.
+//
+// Protocols (tensile, shear, bend): one knob at a time around a base setting
+// (the load steps the commands use, tolerance 1e-6, 1 anchor iteration, a
+// 5 × 5 swatch), each run's curve compared with a fine reference on the same
+// swatch (twice the load steps, tolerance 1e-7). The
+// swatch-size rows (same loop size, fewer or more loops, base settings) are
+// compared with a fine reference one loop bigger than the base, the nearest
+// we can afford to the "infinite fabric" the size knob approaches. Error:
+// RMS of the difference at the reference's abscissae per branch and leg
+// (reports/study.hpp, curve_difference), relative to the reference's max |y|.
+//
+// Hang (dynamic, gravity, top course pinned): time step with converged
+// Newton against the paper's one linearised step, compared with a 0.25 ms
+// converged reference: RMS over nodes of the position difference at the
+// final time, relative to the swatch's size (the larger side of its initial
+// bounding box).
+//
+// The recommended default of a protocol is the cheapest setting whose error
+// is within kRecommendError of its reference.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "protocols/protocol.hpp"
+#include "reports/gnuplot.hpp"
+#include "reports/study.hpp"
+#include "sim/configuration.hpp"
+#include "sim/errors.hpp"
+#include "sim/presets.hpp"
+#include "sim/scenes.hpp"
+#include "sim/simulator.hpp"
+#include "sim/swatch.hpp"
+
+namespace knitcal {
+
+namespace {
+
+constexpr double kRecommendError = 0.02;  // 2 % of the reference's max |y| (hang: of the swatch size)
+
+struct Setting {
+  std::string knob;   // "load_steps", "tolerance", "anchor_iterations", "size", "dt", "reference"
+  std::string value;  // as shown
+  std::vector<std::string> sets;  // protocol: key=value over the base; hang: dt=, single_step=, tolerance=
+  int size = 5;
+  int reference = 0;  // index of the reference setting it is compared with (itself for a reference)
+  bool is_reference = false;
+};
+
+struct Row {
+  std::string protocol;
+  Setting setting;
+  double wall_s = NAN;
+  double error_rms = NAN, error_max = NAN;
+  int paired = 0;
+  bool complete = false;
+  std::string note;
+};
+
+struct ProtocolPlan {
+  std::string protocol;
+  std::vector<std::string> base;  // base key=value
+  std::vector<Setting> settings;  // references first
+  double weight;                  // seconds of a base run (estimate)
+};
+
+std::string label(const Setting& s) {
+  if (s.is_reference) return "reference " + s.value;
+  return s.knob + "=" + s.value;
+}
+
+// Hang at one setting: final configuration and wall time.
+struct HangRun {
+  Eigen::VectorXd config;
+  double wall_s = 0;
+  bool ok = true;
+  std::string note;
+  int steps = 0, newton = 0;
+  double size_m = 0;
+};
+
+HangRun run_hang(int n, double duration, double dt, bool single_step, double tolerance,
+                 const std::function<void(double)>& progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  HangRun out;
+  const SwatchSpec spec = preset_swatch("sweater", "garter", n, n);
+  Model model = build_model(build_swatch(spec), preset("sweater").material, scene_effects(Scene::Hang));
+  model.layout.prescribe_nodes(course_nodes(model.topology(), -1));
+  SimulatorOptions opt;
+  opt.time_step = dt;
+  opt.newton.tolerance = tolerance;
+  opt.newton.single_step = single_step;
+  opt.newton.force_scale = characteristic_force(model);
+  Simulator sim(model, opt);
+  sim.layout_changed();
+  const Vec3 e0 = extent(sim.config, static_cast<int>(model.topology().nodes.size()));
+  out.size_m = std::max(e0.x(), e0.y());
+  try {
+    while (sim.time < duration - 1e-12) {
+      sim.options().time_step = std::min(dt, duration - sim.time);
+      const StepStats st = sim.step();
+      ++out.steps;
+      out.newton += st.newton_iterations;
+      if (!sim.config.allFinite()) {
+        out.ok = false;
+        out.note = "non-finite state";
+        break;
+      }
+      if (progress) progress(sim.time / duration);
+    }
+  } catch (const NumericalError& e) {
+    out.ok = false;
+    out.note = std::string("failed: ") + e.what();
+  }
+  out.config = sim.config;
+  out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+double rms_position_error(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double size_m) {
+  const int nodes = static_cast<int>(std::min(a.size(), b.size()) / kNodeStride);
+  double sum2 = 0;
+  for (int k = 0; k < nodes; ++k) sum2 += (node_position(a, k) - node_position(b, k)).squaredNorm();
+  return std::sqrt(sum2 / std::max(nodes, 1)) / size_m;
+}
+
+std::vector<ProtocolPlan> make_plans(bool quick) {
+  // Base load steps: those `bench protocols` and the study brief use (tensile
+  // 15 at F_m = 5 N/m, shear 8, bend 6); quick: a few per leg on 4 × 4.
+  const int n = quick ? 4 : 5;
+  std::vector<ProtocolPlan> plans;
+  auto protocol_plan = [&](const std::string& name, std::vector<std::string> base, int ls, double weight) {
+    ProtocolPlan p{name, std::move(base), {}, weight};
+    p.base.push_back("load_steps=" + std::to_string(ls));
+    // The reference refines the discretisation only: 1e-8 made Newton fail
+    // near round-off and the protocol halve its load steps (a quick shear
+    // reference took 151 load steps), and 3 anchor iterations change the
+    // friction model's answer rather than refine it, so they are a knob row
+    // compared with this reference instead.
+    const std::vector<std::string> fine = {"load_steps=" + std::to_string(2 * ls), "tolerance=1e-7"};
+    // References: 0 on the base swatch, 1 one loop bigger (size rows).
+    p.settings.push_back({"reference", std::to_string(n) + "x" + std::to_string(n), fine, n, 0, true});
+    if (!quick)
+      p.settings.push_back({"reference", std::to_string(n + 1) + "x" + std::to_string(n + 1), fine, n + 1, 1, true});
+    p.settings.push_back({"base", "ls" + std::to_string(ls) + " tol1e-6 anchors1", {}, n, 0, false});
+    std::vector<int> fewer = quick ? std::vector<int>{ls / 2} : std::vector<int>{ls / 4, ls / 2};
+    for (int l : fewer)
+      if (l >= 2) p.settings.push_back({"load_steps", std::to_string(l), {"load_steps=" + std::to_string(l)}, n, 0, false});
+    for (const char* tol : quick ? std::vector<const char*>{} : std::vector<const char*>{"1e-3", "1e-4"})
+      p.settings.push_back({"tolerance", tol, {std::string("tolerance=") + tol}, n, 0, false});
+    p.settings.push_back({"anchor_iterations", "3", {"anchor_iterations=3"}, n, 0, false});
+    if (!quick) {
+      for (int s : {n - 1, n, n + 1})
+        p.settings.push_back({"size", std::to_string(s) + "x" + std::to_string(s), {}, s, 1, false});
+    }
+    plans.push_back(p);
+  };
+  protocol_plan("tensile", {"protocol=tensile", "max_force_N_per_m=5"}, quick ? 4 : 15, 8);
+  protocol_plan("shear", {"protocol=shear"}, quick ? 3 : 8, 6);
+  protocol_plan("bend", {"protocol=bend", "max_curvature_per_m=150"}, quick ? 4 : 6, 4);
+  // Hang: sets are dt (ms), single_step, tolerance.
+  ProtocolPlan h{"hang", {}, {}, 6};
+  const int hn = quick ? 4 : 5;
+  h.settings.push_back({"reference", "dt0.25ms Newton tol1e-8", {"dt=0.25", "single_step=0", "tolerance=1e-8"}, hn, 0, true});
+  if (quick) h.settings[0].sets[0] = "dt=0.5";
+  if (quick) h.settings[0].value = "dt0.5ms Newton tol1e-8";
+  const std::vector<double> dts = quick ? std::vector<double>{2} : std::vector<double>{4, 2, 1, 0.5};
+  for (double dt : dts) {
+    char v[32];
+    std::snprintf(v, sizeof v, "%gms", dt);
+    h.settings.push_back({"dt Newton", v, {"dt=" + std::to_string(dt), "single_step=0", "tolerance=1e-6"}, hn, 0, false});
+  }
+  for (double dt : quick ? std::vector<double>{1} : std::vector<double>{2, 1, 0.5}) {
+    char v[32];
+    std::snprintf(v, sizeof v, "%gms", dt);
+    h.settings.push_back({"dt single-step", v, {"dt=" + std::to_string(dt), "single_step=1", "tolerance=1e-6"}, hn, 0, false});
+  }
+  plans.push_back(h);
+  return plans;
+}
+
+double get_set(const std::vector<std::string>& sets, const std::string& key) {
+  for (const std::string& s : sets)
+    if (s.rfind(key + "=", 0) == 0) return std::stod(s.substr(key.size() + 1));
+  return NAN;
+}
+
+// Estimated relative cost of a setting, for the progress estimate: load
+// steps over the base's, times the swatch area.
+double cost(const ProtocolPlan& p, const Setting& s, double base_ls, int base_n) {
+  double f = 1;
+  const double ls = get_set(s.sets, "load_steps");
+  if (std::isfinite(ls)) f *= ls / base_ls;
+  if (s.is_reference) f *= 1.6;  // tighter tolerance, more anchor iterations
+  const double dt = get_set(s.sets, "dt");
+  if (std::isfinite(dt)) f = 1.0 / dt;
+  return p.weight * f * s.size * s.size / (base_n * base_n);
+}
+
+void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vector<Row>& rows,
+                 const std::string& x_note) {
+  const std::string name = "accuracy_" + protocol + ".png";
+  GnuplotFigure fig(out.temp_path(name), 900, 620);
+  std::ostringstream pts, front;
+  double tmin = INFINITY, tmax = 0, emin = INFINITY, emax = 0;
+  std::vector<std::pair<double, double>> te;
+  // Errors of exactly 0 (a knob that changed nothing) are shown at a floor
+  // of 1e-6 so that they stay on the log axis.
+  for (const Row& r : rows) {
+    if (r.setting.is_reference || !std::isfinite(r.error_rms) || !std::isfinite(r.wall_s)) continue;
+    const double e = std::max(r.error_rms, 1e-6), t = std::max(r.wall_s, 1e-3);
+    pts << t << " " << e << " \"" << label(r.setting) << "\"\n";
+    tmin = std::min(tmin, t);
+    tmax = std::max(tmax, t);
+    emin = std::min(emin, e);
+    emax = std::max(emax, e);
+    te.emplace_back(t, e);
+  }
+  if (te.empty()) {
+    pts << "1 1 \"no finite errors\"\n";
+    tmin = emin = 0.5;
+    tmax = emax = 2;
+  }
+  // The Pareto front: by time, keep each point that beats every cheaper one.
+  std::sort(te.begin(), te.end());
+  double best = INFINITY;
+  for (const auto& [t, e] : te)
+    if (e < best) {
+      front << t << " " << e << "\n";
+      best = e;
+    }
+  if (front.str().empty()) front << tmin << " " << emin << "\n";
+  const std::string d_pts = fig.data("points.dat", pts.str());
+  const std::string d_front = fig.data("front.dat", front.str());
+  auto& s = fig.script();
+  s << "set title " << gp_quote("accuracy vs time: " + protocol + " (" + x_note + ")") << "\n"
+    << "set logscale xy\n"
+    << "set xlabel 'wall time, s'\nset ylabel " << gp_quote("RMS error / reference") << "\n"
+    << "set xrange [" << tmin / 1.6 << ":" << tmax * 1.6 << "]\n"
+    << "set yrange [" << std::min(emin, kRecommendError) / 3 << ":" << std::max(emax, kRecommendError) * 3 << "]\n"
+    << "set grid\nset key top right\n"
+    << "plot " << d_front << " using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'Pareto front', "
+    << d_pts << " using 1:2 with points pt 7 ps 1.4 lc rgb '#d62728' title 'settings', "
+    << d_pts << " using 1:2:3 with labels offset char 1,0.6 left font ',9' notitle, "
+    << kRecommendError << " with lines dt 2 lc rgb '#555555' title '" << 100 * kRecommendError << " %'\n";
+  fig.run();
+}
+
+}  // namespace
+
+StudyResult run_accuracy_study(const StudyOptions& options) {
+  StudyOutput out(options.output_dir);
+  const std::vector<ProtocolPlan> plans = make_plans(options.quick);
+  double total = 0;
+  std::vector<std::vector<double>> costs;
+  for (const ProtocolPlan& p : plans) {
+    const double base_ls = p.protocol == "hang" ? 1 : get_set(p.base, "load_steps");
+    costs.emplace_back();
+    for (const Setting& s : p.settings) {
+      costs.back().push_back(cost(p, s, base_ls, p.settings[0].size));
+      total += costs.back().back();
+    }
+  }
+  StudyProgress progress("accuracy", total, options.progress);
+  double done = 0;
+  const Material material = preset("sweater").material;
+  std::vector<Row> rows;
+  std::map<std::string, std::string> recommended;
+  StudyResult result;
+  for (size_t pi = 0; pi < plans.size(); ++pi) {
+    const ProtocolPlan& p = plans[pi];
+    std::vector<Row> prow;
+    std::vector<ProtocolResult> refs(2);
+    std::vector<HangRun> href(1);
+    for (size_t si = 0; si < p.settings.size(); ++si) {
+      const Setting& s = p.settings[si];
+      const std::string what = p.protocol + " " + label(s);
+      const double w = costs[pi][si];
+      auto report = [&](double fraction) { progress.update(done + w * fraction, what); };
+      Row row;
+      row.protocol = p.protocol;
+      row.setting = s;
+      if (p.protocol == "hang") {
+        const double duration = options.quick ? 0.01 : 0.05;
+        const HangRun h = run_hang(s.size, duration, 1e-3 * get_set(s.sets, "dt"), get_set(s.sets, "single_step") > 0,
+                                   get_set(s.sets, "tolerance"), report);
+        row.wall_s = h.wall_s;
+        row.complete = h.ok;
+        row.note = h.note;
+        if (s.is_reference) {
+          href[0] = h;
+          row.error_rms = row.error_max = 0;
+        } else if (h.ok && href[0].ok) {
+          row.error_rms = rms_position_error(h.config, href[0].config, href[0].size_m);
+        }
+        row.note += (row.note.empty() ? "" : "; ") + std::to_string(h.steps) + " steps, " + std::to_string(h.newton) +
+                    " Newton iterations";
+      } else {
+        ProtocolOptions o;
+        for (const std::string& kv : p.base) set_protocol_option(o, kv);
+        for (const std::string& kv : s.sets) set_protocol_option(o, kv);
+        const SwatchSpec spec = preset_swatch("sweater", "garter", s.size, s.size);
+        ProtocolResult r;
+        try {
+          r = run_protocol(spec, material, protocol_effects(o), o,
+                           [&](double f, const std::string&) { report(f); });
+          row.complete = r.complete;
+          if (!r.complete) row.note = "incomplete: " + r.stop_reason;
+        } catch (const NumericalError& e) {
+          row.note = std::string("failed: ") + e.what();
+        }
+        row.wall_s = r.wall_s;
+        if (s.is_reference) {
+          refs[s.reference] = r;
+          row.error_rms = row.error_max = 0;
+          row.paired = static_cast<int>(r.curve.size());
+        } else if (!r.curve.empty() && !refs[s.reference].curve.empty()) {
+          const CurveDifference d = curve_difference(r.curve, refs[s.reference].curve);
+          row.error_rms = d.rms;
+          row.error_max = d.max;
+          row.paired = d.paired;
+        }
+        row.note += (row.note.empty() ? "" : "; ") + std::to_string(r.load_steps) + " load steps, " +
+                    std::to_string(r.newton_iterations) + " Newton iterations";
+      }
+      done += w;
+      progress.update(done, what + " done", true);
+      prow.push_back(row);
+    }
+    // Recommendation: the cheapest non-reference setting within the error
+    // bound, among those compared with the base-swatch reference (size rows
+    // get their own line).
+    for (int ref : {0, 1}) {
+      const Row* best = nullptr;
+      for (const Row& r : prow)
+        if (!r.setting.is_reference && r.setting.reference == ref && r.complete && std::isfinite(r.error_rms) &&
+            r.error_rms <= kRecommendError && (!best || r.wall_s < best->wall_s))
+          best = &r;
+      bool any = false;
+      for (const Row& r : prow) any = any || (!r.setting.is_reference && r.setting.reference == ref);
+      if (!any) continue;
+      const std::string key = p.protocol + (ref == 1 ? " (swatch size)" : "");
+      recommended[key] = best ? label(best->setting) + " (error " + study_number(100 * best->error_rms, "%.2g") +
+                                    " %, " + study_number(best->wall_s, "%.2f") + " s)"
+                              : "none within " + study_number(100 * kRecommendError, "%g") + " %";
+    }
+    pareto_plot(out, p.protocol, prow,
+                p.protocol == "hang" ? "RMS node position error at the final time / swatch size"
+                                     : "RMS curve error / reference max |y|");
+    rows.insert(rows.end(), prow.begin(), prow.end());
+  }
+
+  std::ostringstream csv, md;
+  csv << "protocol,knob,value,swatch,reference,complete,wall_s,error_rms,error_max,paired_samples,note\n";
+  md << "# Accuracy against time\n\n"
+     << "Garter swatches with the sweater preset" << (options.quick ? " (quick version)" : "") << ". "
+     << "Protocols: each knob varied alone around the base setting and compared with a fine reference on the "
+        "same swatch (twice the load steps, tolerance 1e-7, 1 anchor iteration); the swatch-size rows (same "
+        "loop size, base settings) are compared with a fine reference one loop bigger than the base swatch. "
+        "Error: RMS (max) of the curve difference at the reference's abscissae per branch and leg, relative to the "
+        "reference's max |y|. Hang (top course pinned, gravity, dynamic, "
+     << (options.quick ? "0.01" : "0.05")
+     << " s): RMS node position difference at the final time from the converged reference, relative to the "
+        "swatch size.\n\n"
+     << "| protocol | knob | value | swatch | time, s | error RMS (max) | note |\n|---|---|---|---|---|---|---|\n";
+  for (const Row& r : rows) {
+    const std::string sw = std::to_string(r.setting.size) + "x" + std::to_string(r.setting.size);
+    csv << r.protocol << "," << csv_cell(r.setting.knob) << "," << csv_cell(r.setting.value) << "," << sw << ","
+        << (r.setting.is_reference ? "self" : r.setting.reference == 1 ? "bigger swatch" : "same swatch") << ","
+        << (r.complete ? 1 : 0) << "," << json_number(r.wall_s) << "," << json_number(r.error_rms) << ","
+        << json_number(r.error_max) << "," << r.paired << "," << csv_cell(r.note) << "\n";
+    md << "| " << r.protocol << " | " << r.setting.knob << " | " << r.setting.value << " | " << sw << " | "
+       << study_number(r.wall_s, "%.2f") << " | " << study_number(100 * r.error_rms, "%.3g") << " %"
+       << (std::isfinite(r.error_max) ? " (" + study_number(100 * r.error_max, "%.3g") + " %)" : std::string())
+       << " | " << r.note << " |\n";
+    std::ostringstream j;
+    j << "{\"study\": \"accuracy\", \"protocol\": " << json_string(r.protocol) << ", \"knob\": "
+      << json_string(r.setting.knob) << ", \"value\": " << json_string(r.setting.value) << ", \"swatch\": "
+      << json_string(sw) << ", \"reference\": "
+      << json_string(r.setting.is_reference ? "self" : r.setting.reference == 1 ? "bigger swatch" : "same swatch")
+      << ", \"complete\": " << (r.complete ? "true" : "false") << ", \"wall_s\": " << json_number(r.wall_s)
+      << ", \"error_rms\": " << json_number(r.error_rms) << ", \"error_max\": " << json_number(r.error_max)
+      << ", \"paired_samples\": " << r.paired << ", \"note\": " << json_string(r.note) << "}";
+    result.json_rows.push_back(j.str());
+  }
+  md << "\n## Recommended defaults (cheapest setting within " << 100 * kRecommendError << " % RMS)\n\n";
+  for (const auto& [k, v] : recommended) md << "- " << k << ": " << v << "\n";
+  md << "\nPlots: ";
+  for (const ProtocolPlan& p : plans) md << "accuracy_" << p.protocol << ".png ";
+  md << "\n\nTotal " << study_number(progress.elapsed_s(), "%.0f") << " s.\n";
+  out.write("accuracy.csv", csv.str());
+  out.write("accuracy.md", md.str());
+  result.markdown = md.str();
+  result.files = out.commit();
+  result.wall_s = progress.elapsed_s();
+  return result;
+}
+
+}  // namespace knitcal
