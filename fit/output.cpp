@@ -1,4 +1,5 @@
 // Fit result file and JSON summary (fit/README.md).
+#include "protocols/json.hpp"
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -10,25 +11,8 @@ namespace knitcal {
 
 namespace {
 
-std::string json_number(double x) {
-  if (!std::isfinite(x)) return "null";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", x);
-  return buf;
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\', out += c;
-    else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else out += c;
-  }
-  return out + "\"";
-}
+std::string json_number(double v) { return json::number(v, 10); }
+std::string json_string(const std::string& s) { return json::string(s); }
 
 std::string units_of(FitParameter id) {
   switch (id) {

@@ -6,6 +6,7 @@
 // of a shear or bending cycle. A figure the curve cannot give is NaN with the
 // reason in `note`; nothing here throws for a curve that is merely too short
 // or one-sided, so a partial simulated run still reports what it can.
+#include "protocols/json.hpp"
 #include "protocols/kes.hpp"
 
 #include <algorithm>
@@ -259,25 +260,8 @@ std::string pad(const std::string& s, size_t width, bool right) {
   return right ? fill + s : s + fill;
 }
 
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (ch == '"') out += "\\\"";
-    else if (ch == '\\') out += "\\\\";
-    else if (ch == '\n') out += "\\n";
-    else if (ch == '\t') out += "\\t";
-    else if (c < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else
-      out += ch;  // UTF-8 passes through
-  }
-  return out + "\"";
-}
-
 std::string json_number(double x) { return std::isfinite(x) ? format_number(x) : "null"; }
+std::string json_string(const std::string& s) { return json::string(s); }
 
 }  // namespace
 

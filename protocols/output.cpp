@@ -1,4 +1,5 @@
 // Protocol results: the HDF5 file and the JSON summary.
+#include "protocols/json.hpp"
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -13,25 +14,8 @@ namespace knitcal {
 
 namespace {
 
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (c == '\n') {
-      out += "\\n";
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
-}
+std::string json_number(double v) { return json::number(v, 9); }
+std::string json_string(const std::string& s) { return json::string(s); }
 
 void write_curve(h5::File& f, const std::string& group, const Curve& c) {
   f.create_group(group);

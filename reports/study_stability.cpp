@@ -1,6 +1,7 @@
 // knitcal study stability: the hard-case matrix (sim/hard_cases.hpp) at a
 // larger size than the test runs it, as a table. Also the helpers every
 // study shares (output folder, progress, curve difference, formatting).
+#include "protocols/json.hpp"
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,6 +20,9 @@ namespace knitcal {
 
 namespace fs = std::filesystem;
 
+std::string json_number(double v) { return json::number(v, 6); }
+std::string json_string(const std::string& s) { return json::string(s); }
+
 // ---------------------------------------------------------------------------
 // Shared helpers.
 
@@ -27,26 +31,6 @@ std::string study_number(double v, const char* format) {
   char buf[64];
   std::snprintf(buf, sizeof buf, format, v);
   return buf;
-}
-
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (c == '\n') {
-      out += "\\n";
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
 }
 
 std::string csv_cell(const std::string& s) {
