@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# End-to-end checks of `knitcal run`: outputs, exit codes and bad input.
+set -u
+KNITCAL=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; else echo "ok: $1"; fi; }
+
+"$KNITCAL" run tensile --courses 4 --wales 4 --effects=-friction --set max_force_N_per_m=1 --set load_steps=4 \
+  -o "$tmp/t.h5" --csv "$tmp/t.csv" --json >"$tmp/t.json" 2>"$tmp/err"; rc=$?
+check "tensile exits 0" "[ $rc -eq 0 ]"
+check "tensile file renamed into place" "[ -s '$tmp/t.h5' ] && [ ! -e '$tmp/t.h5.tmp' ]"
+check "csv has unit-named columns" "head -1 '$tmp/t.csv' | grep -q '^strain,force_N_per_m,branch'"
+check "csv has both branches" "grep -q ',load' '$tmp/t.csv' && grep -q ',unload' '$tmp/t.csv'"
+check "json has the KES figures, effects, load steps and wall time" \
+  "grep -q '\"EMT\"' '$tmp/t.json' && grep -q '\"RT\"' '$tmp/t.json' && grep -q '\"effects\": \"stretch,bending,jamming,wrapping,sliding\"' '$tmp/t.json' && grep -q '\"load_steps\": ' '$tmp/t.json' && grep -q '\"wall_s\": ' '$tmp/t.json'"
+
+"$KNITCAL" run tensile --courses 4 --wales 4 --effects=-friction --set max_force_N_per_m=1e6 --set max_strain=0.05 \
+  --set load_steps=3 -o "$tmp/i.h5" >/dev/null 2>"$tmp/err"; rc=$?
+check "unreachable force exits 4 and says why" "[ $rc -eq 4 ] && grep -q 'did not reach the target force' '$tmp/err'"
+check "unreachable force keeps the partial curve" "[ -s '$tmp/i.h5' ]"
+
+"$KNITCAL" run twist -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "unknown protocol" "[ $rc -eq 2 ] && grep -q twist '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run tensile --direction diagonal -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "unknown direction" "[ $rc -eq 2 ] && grep -q diagonal '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run tensile --set loadsteps=3 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "unknown key" "[ $rc -eq 2 ] && grep -q loadsteps '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run shear --set shear_angle_deg=90 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "angle out of range" "[ $rc -eq 2 ] && grep -q shear_angle_deg '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run tensile --courses 4 --wales 4 -o "$tmp/no/such/dir/x.h5" 2>"$tmp/err"; rc=$?
+check "unwritable output folder" "[ $rc -eq 2 ] && grep -q 'no/such/dir' '$tmp/err'"
+printf '[protocol]\nload_steps = "many"\n' >"$tmp/bad.toml"
+"$KNITCAL" run tensile --config "$tmp/bad.toml" 2>"$tmp/err"; rc=$?
+check "bad protocol file names file and key" "[ $rc -eq 2 ] && grep -q bad.toml '$tmp/err' && grep -q load_steps '$tmp/err'"
+
+exit $fail
