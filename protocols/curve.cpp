@@ -20,21 +20,13 @@
 #include <optional>
 #include <system_error>
 
+#include "protocols/json.hpp"
 #include "sim/errors.hpp"
 
 namespace knitcal {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-// Shortest text that reads back as exactly `x` ("0.25", "1e-07", "nan").
-std::string format_number(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof buf, x);
-  return std::string(buf, res.ptr);
-}
 
 std::string_view trim(std::string_view s) {
   const auto space = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };

@@ -1,10 +1,25 @@
 #pragma once
-// JSON text helpers shared by the writers of `--json` output (protocols,
+// Number text for messages, and JSON text helpers shared by the writers of `--json` output (protocols,
 // KES figures, fits, studies): a quoted, escaped string and a number that
 // is `null` when not finite (JSON has no NaN or infinity).
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <string>
+
+namespace knitcal {
+
+// Shortest text that reads back as exactly `x` ("0.25", "1e-07", "nan"),
+// for messages and tables.
+inline std::string format_number(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  char buf[64];
+  const auto res = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, res.ptr);
+}
+
+}  // namespace knitcal
 
 namespace knitcal::json {
 
