@@ -144,6 +144,15 @@ Eigen::VectorXd Assembler::hessian_product(const Eigen::VectorXd& config,
   return out;
 }
 
+Eigen::VectorXd Assembler::full_hessian_product(const Eigen::VectorXd& config,
+                                                const Eigen::VectorXd& direction,
+                                                const std::function<bool(const std::string&)>& only) const {
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(config.size());
+  for (const auto& term : model_.terms)
+    if (!only || only(term->name())) term->add_full_hessian_product(config, direction, out);
+  return out;
+}
+
 Eigen::VectorXd Assembler::mass_product(const Eigen::VectorXd& config,
                                         const Eigen::VectorXd& direction) const {
   Eigen::VectorXd out = Eigen::VectorXd::Zero(model_.layout.num_free());

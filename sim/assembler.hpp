@@ -44,6 +44,9 @@ class Assembler {
   Eigen::VectorXd hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
                                   bool project_psd,
                                   const std::function<bool(const std::string&)>& only = {}) const;
+  // (∇²V · direction) on every configuration row, exact Hessian.
+  Eigen::VectorXd full_hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
+                                       const std::function<bool(const std::string&)>& only = {}) const;
   // (M · direction) on the free rows, likewise.
   Eigen::VectorXd mass_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction) const;
   // The mass matrix (MODEL.md §4) at `config`, in the same pattern.

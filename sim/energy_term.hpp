@@ -48,6 +48,11 @@ class EnergyTerm {
   // free DoFs to moving clamps.
   virtual void hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
                                Eigen::VectorXd& out, bool project_psd) const = 0;
+  // Adds (∇²V · direction) to `out` on EVERY configuration row (exact
+  // Hessian): how a clamp's reaction changes when DoFs move, for the
+  // implicit-function sensitivities of protocol curves.
+  virtual void add_full_hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
+                                        Eigen::VectorXd& out) const = 0;
   // Adds the gradient with respect to EVERY configuration entry (free,
   // prescribed and fixed) to `full` (size of the configuration): the
   // internal forces on clamped DoFs, from which protocols read reactions.
@@ -198,6 +203,22 @@ class StencilTerm final : public EnergyTerm {
       const Vec<N> hd = (project ? projected(e.hessian) : e.hessian) * d;
       for (int k = 0; k < N; ++k)
         if (free_[i][k] >= 0) out[free_[i][k]] += hd[k];
+    }
+  }
+
+  void add_full_hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
+                                Eigen::VectorXd& out) const override {
+    Vec<N> q, d;
+    for (size_t i = 0; i < full_.size(); ++i) {
+      bool any = false;
+      for (int k = 0; k < N; ++k) {
+        d[k] = direction[full_[i][k]];
+        any = any || d[k] != 0;
+      }
+      if (!any) continue;
+      for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
+      const Vec<N> hd = fn_(q, params_[i], Need::Hessian).hessian * d;
+      for (int k = 0; k < N; ++k) out[full_[i][k]] += hd[k];
     }
   }
 

@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <cstdio>
 #include <random>
 
 #include "sim/configuration.hpp"
@@ -72,6 +73,33 @@ TEST(Assembler, GradientAndHessianMatchFiniteDifferences) {
     EXPECT_LT(worst_g, 1e-5) << pattern;
     EXPECT_LT(worst_h, 1e-5) << pattern;
   }
+}
+
+// The full-row Hessian product (used for the implicit-function sensitivities
+// of clamp reactions) against central differences of the full gradient,
+// with some nodes prescribed so that clamp rows and columns are exercised.
+TEST(Assembler, FullHessianProductMatchesFiniteDifferencesOfTheFullGradient) {
+  Effects fx = Effects::all();
+  fx.friction = false;
+  Model m = small_model("garter", 4, 4, fx);
+  m.layout.prescribe_nodes({0, 1, 2, 3});
+  Assembler a(m);
+  a.rebuild();
+  const Eigen::VectorXd c = perturbed(m, 5);
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(c.size());
+  for (int i = 0; i < m.layout.full_size(); ++i)
+    if (m.layout.is_dof(i) || m.layout.kind(i) == DofKind::Prescribed) d[i] = n(rng);
+  const Eigen::VectorXd hd = a.full_hessian_product(c, d);
+  const double t = 1e-8;
+  const Eigen::VectorXd fd = (a.full_gradient(c + t * d) - a.full_gradient(c - t * d)) / (2 * t);
+  const double err = (hd - fd).cwiseAbs().maxCoeff() / fd.cwiseAbs().maxCoeff();
+  std::printf("  full Hessian product vs central differences: max relative error %.2e\n", err);
+  EXPECT_LT(err, 1e-5);
+  // Its free rows are the free-row product of the exact Hessian.
+  const Eigen::VectorXd free_rows = a.hessian_product(c, d, false);
+  EXPECT_LT((m.layout.gather(hd) - free_rows).cwiseAbs().maxCoeff(), 1e-9 * free_rows.cwiseAbs().maxCoeff());
 }
 
 TEST(Assembler, ElasticEnergyIsInvariantUnderRigidMotion) {
