@@ -129,6 +129,7 @@ const std::vector<Key>& keys() {
       KNITCAL_DOUBLE("tolerance", tolerance),
       KNITCAL_INT("max_newton", max_newton),
       KNITCAL_INT("anchor_iterations", anchor_iterations),
+      KNITCAL_DOUBLE("mount_tolerance_N_per_m", mount_tolerance_N_per_m),
       Key{"projection",
           [](ProtocolOptions& o, const std::string& t, const std::string& src) {
             parse_projection(unquote(t), src, "projection");
@@ -216,6 +217,8 @@ std::string ProtocolOptions::validate() const {
   if (max_halvings < 0 || max_halvings > 30)
     return "max_halvings: must be in [0, 30] (got " + std::to_string(max_halvings) + ")";
   if (max_newton < 1) return "max_newton: must be ≥ 1 (got " + std::to_string(max_newton) + ")";
+  if (!(mount_tolerance_N_per_m >= 0))
+    return "mount_tolerance_N_per_m: must be ≥ 0 (0: automatic) (got " + format_double(mount_tolerance_N_per_m) + ")";
   if (anchor_iterations < 1) return "anchor_iterations: must be ≥ 1 (got " + std::to_string(anchor_iterations) + ")";
   if (rate && !(*rate > 0)) return "rate: must be positive (got " + format_double(*rate) + ")";
   if (frames < 0) return "frames: must be ≥ 0 (got " + std::to_string(frames) + ")";

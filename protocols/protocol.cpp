@@ -46,6 +46,17 @@ struct Rig {
   double width = 0;                   // clamp width, m
   std::vector<double> weight;         // per node: position between the clamps (0 at A, 1 at B)
   int solves = 0, newton = 0, failed = 0;
+  // Analytic sensitivities (options.sensitivities): the exact Hessian's
+  // Cholesky factor, whether the mount searched for zero force, and the
+  // mount gauge's d X_B / d ln θ per family.
+  LinearSolver sensitivity_solver{[] {
+    LinearSolverOptions o;
+    o.kind = LinearSolverKind::Cholesky;
+    return o;
+  }()};
+  bool mount_searched = false;
+  double mount_force = 0;  // N/m, the reaction where the zero-force search stopped
+  std::vector<double> gauge_rate;
 
   double mean_axis(const std::vector<int>& nodes, const Eigen::VectorXd& c, int ax) const {
     double m = 0;
@@ -197,6 +208,64 @@ Path stretch_path(Rig& rig) {
   return path;
 }
 
+// Implicit-function sensitivities of clamp B's reaction R at the current
+// equilibrium (free DoFs f, clamp-B pull entries b, e = 1 on them):
+//   dR/dX     = (eᵀ(H e)_b − (H e)_f · λ) / w,  H_ff λ = (H e)_f,
+//   dR/d ln θ = (Σ_b G_b − G_f · λ) / w,       G = ∂∇V/∂ ln θ = ∇V_family,
+// exact because the family's energy is linear in θ (k_b, k_w, Y). H is the
+// exact Hessian over the free DoFs; it must be positive definite (a strict
+// minimum), else NumericalError.
+struct LocalSensitivity {
+  double stiffness = 0;             // dR/dX, N/m per m
+  std::vector<double> force_rate;   // dR/d ln θ per family, N/m
+};
+
+LocalSensitivity local_sensitivity(Rig& rig) {
+  Simulator& sim = *rig.sim;
+  Assembler& a = sim.assembler();
+  const DofLayout& layout = rig.model.layout;
+  const Eigen::VectorXd& x = sim.config;
+  Eigen::VectorXd g;
+  a.assemble(x, Need::Hessian, &g, false);
+  if (!rig.sensitivity_solver.factorize(a.hessian()))
+    throw NumericalError("analytic sensitivities: the exact Hessian is not positive definite at strain " +
+                         std::to_string(rig.strain_b()) + " (the equilibrium is not a strict minimum)");
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(x.size());
+  for (int n : rig.clamp_b) e[x_index(n) + rig.axis] = 1.0;
+  const Eigen::VectorXd He = a.full_hessian_product(x, e);
+  const Eigen::VectorXd He_f = layout.gather(He);
+  Eigen::VectorXd lambda;
+  if (!rig.sensitivity_solver.solve(He_f, lambda) || !lambda.allFinite())
+    throw NumericalError("analytic sensitivities: the adjoint solve failed at strain " +
+                         std::to_string(rig.strain_b()));
+  auto on_b = [&](const Eigen::VectorXd& full) {
+    double sum = 0;
+    for (int n : rig.clamp_b) sum += full[x_index(n) + rig.axis];
+    return sum;
+  };
+  LocalSensitivity out;
+  out.stiffness = (on_b(He) - He_f.dot(lambda)) / rig.width;
+  for (const std::string& family : rig.options.sensitivities) {
+    const Eigen::VectorXd G = a.full_gradient(x, [&family](const std::string& name) { return name == family; });
+    out.force_rate.push_back((on_b(G) - layout.gather(G).dot(lambda)) / rig.width);
+  }
+  return out;
+}
+
+// d y / d ln θ of a tensile sample at strain ε: the equilibrium's own rate
+// plus the motion of clamp B that keeps ε fixed while the zero-force gauge
+// moves, X_B = X_A + gauge (1 + ε).
+void add_sensitivity(ProtocolResult& r, Rig& rig, double strain) {
+  if (rig.options.sensitivities.empty()) return;
+  const LocalSensitivity s = local_sensitivity(rig);
+  if (r.sensitivity.empty())
+    for (const std::string& family : rig.options.sensitivities) r.sensitivity.emplace_back(family, std::vector<double>());
+  for (size_t k = 0; k < s.force_rate.size(); ++k) {
+    const double gauge = rig.gauge_rate.empty() ? 0.0 : rig.gauge_rate[k];
+    r.sensitivity[k].second.push_back(s.force_rate[k] + s.stiffness * (1 + strain) * gauge);
+  }
+}
+
 // Loops along the pull between and including the clamps, and their pitch.
 int loops_along(const SwatchSpec& spec, const ProtocolOptions& o) {
   return o.direction == Direction::Wale ? spec.courses : spec.wales;
@@ -282,6 +351,7 @@ void mount(Rig& rig, double force_tolerance, const ProtocolProgress& progress) {
   double f0 = rig.reaction(rig.axis);
   if (std::abs(f0) <= force_tolerance) return;
   // Bracket the zero: step towards it by 2 % of the gauge at a time.
+  rig.mount_searched = true;
   Driver d(rig, stretch_path(rig), 0.0);
   const double dir = f0 > 0 ? -1.0 : 1.0;
   double p0 = 0, p1 = 0, f1 = f0;
@@ -315,6 +385,7 @@ void mount(Rig& rig, double force_tolerance, const ProtocolProgress& progress) {
     f1 = f;
   }
   rig.set_reference();
+  rig.mount_force = rig.reaction(rig.axis);
 }
 
 void add_frame(ProtocolResult& r, const Rig& rig, const std::string& label, double x) {
@@ -323,8 +394,9 @@ void add_frame(ProtocolResult& r, const Rig& rig, const std::string& label, doub
 }
 
 // Appends a curve sample and the energy of every term family at it.
-void sample(ProtocolResult& r, const Rig& rig, double x, double y, Branch b) {
+void sample(ProtocolResult& r, Rig& rig, double x, double y, Branch b) {
   r.curve.add(x, y, b);
+  add_sensitivity(r, rig, x);
   const EnergyBreakdown e = rig.sim->energy();
   for (const auto& [name, value] : e.terms) {
     auto it = std::find_if(r.term_energy.begin(), r.term_energy.end(),
@@ -778,7 +850,30 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   progress(0.0, options.compensate ? "rest-shape compensation" : "mounting");
   r.spec = protocol_swatch_spec(spec_in, material, options);
   auto rig = make_rig(r.spec, material, effects, options);
-  mount(*rig, std::max(1e-3, 2e-3 * options.max_force_N_per_m), progress_fn);
+  if (!options.sensitivities.empty()) {
+    if (options.kind != ProtocolKind::Tensile || options.rate || (effects.friction && effects.sliding))
+      throw InputError("analytic sensitivities need a quasi-static tensile run without friction (got " +
+                       to_string(options.kind) + (options.rate ? ", dynamic" : "") +
+                       (effects.friction && effects.sliding ? ", friction on" : "") + ")");
+    for (const std::string& family : options.sensitivities)
+      if (family != "bending" && family != "wrapping" && family != "stretch")
+        throw InputError("analytic sensitivities: unknown energy family \"" + family +
+                         "\" (known: bending, wrapping, stretch)");
+  }
+  const double mount_tolerance = options.mount_tolerance_N_per_m > 0
+                                     ? options.mount_tolerance_N_per_m
+                                     : std::max(1e-3, 2e-3 * options.max_force_N_per_m);
+  mount(*rig, mount_tolerance, progress_fn);
+  if (!options.sensitivities.empty() && rig->mount_searched) {
+    if (!(std::abs(rig->mount_force) <= mount_tolerance))
+      throw NumericalError("analytic sensitivities: the zero-force mount stopped at " +
+                           std::to_string(rig->mount_force) + " N/m, above its tolerance " +
+                           std::to_string(mount_tolerance) +
+                           " N/m (a force that jumps across zero, a snap, or a tolerance out of reach): the gauge has no derivative");
+    // The zero-force gauge X_B(θ) solves R(X_B, θ) = 0: dX_B/d ln θ = −R_θ / R_X.
+    const LocalSensitivity s = local_sensitivity(*rig);
+    for (double f : s.force_rate) rig->gauge_rate.push_back(-f / s.stiffness);
+  }
   progress(0.02, "mounted");
   switch (options.kind) {
     case ProtocolKind::Tensile: run_tensile(*rig, r, progress); break;

@@ -58,6 +58,7 @@ struct ProtocolOptions {
   double tolerance = 1e-6;                    // tolerance: Newton, force-scaled residual
   int max_newton = 200;                       // max_newton per load step
   int anchor_iterations = 1;                  // anchor_iterations (friction consistency)
+  double mount_tolerance_N_per_m = 0;         // mount_tolerance_N_per_m: zero-force mount within this (0: max(1e-3, 2e-3 F_m))
   std::string projection = "adaptive";        // projection: PSD projection of term Hessians (adaptive, always, never)
   double exact_below = 1e-2;                  // exact_below: adaptive projection switches to the exact Hessian here
   std::optional<double> rate;                 // rate (1/s strain, deg/s, 1/m/s): dynamic when set
@@ -67,6 +68,11 @@ struct ProtocolOptions {
   bool regimes = false;                       // regimes: fit three line pieces to the loading curve
   int frames = 3;                             // frames: states saved (start, extreme, end; 0: none)
   KesOptions kes;                             // kes.* keys
+  // Analytic sensitivities of the curve (not a file key; the fitter sets
+  // it): energy families whose energy is linear in one material parameter
+  // ("bending": k_b, "wrapping": k_w, "stretch": Y). Quasi-static tensile
+  // runs without friction only (run_protocol throws InputError otherwise).
+  std::vector<std::string> sensitivities;
 
   std::string validate() const;               // empty when valid
 };
@@ -123,6 +129,10 @@ struct ProtocolResult {
   std::vector<ProtocolFrame> frames;
   // Three regimes of a tensile loading curve (filled when options.regimes).
   std::optional<Regimes> regimes;
+  // Per options.sensitivities family: d y / d ln θ at every curve sample, at
+  // fixed x (the implicit-function derivative of each equilibrium, the
+  // zero-force mount's gauge included).
+  std::vector<std::pair<std::string, std::vector<double>>> sensitivity;
 };
 
 // Progress callback: fraction of the path done (0–1) and a short message.
