@@ -363,10 +363,8 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     if (o.max_iterations < 0 || o.max_iterations > 10000)
       r.fail("max_iterations", std::to_string(o.max_iterations), "must be in [0, 10000]");
     o.jacobian = r.string("jacobian").value_or("central");
-    if (o.jacobian == "analytic")
-      r.fail("jacobian", o.jacobian,
-             "analytic sensitivities need a per-load-step hook in protocols/ (see fit/README.md); use \"central\"");
-    if (o.jacobian != "central") r.fail("jacobian", o.jacobian, "must be \"central\" (or \"analytic\", not yet available)");
+    if (o.jacobian != "central" && o.jacobian != "analytic")
+      r.fail("jacobian", o.jacobian, "must be \"central\" or \"analytic\"");
     o.tolerance = r.number("tolerance").value_or(1e-5);
     if (!(o.tolerance > 0 && o.tolerance < 1)) r.fail("tolerance", format_double(o.tolerance), "must be in (0, 1)");
     o.fd_step = r.number("fd_step").value_or(1e-2);
@@ -433,6 +431,9 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
         throw ConfigError(source, "targets[" + std::to_string(i) + "].name", t.name, "target name used twice");
     pb.targets.push_back(std::move(t));
   }
+  if (pb.options.jacobian == "analytic")
+    if (const std::string problem = analytic_jacobian_problem(pb); !problem.empty())
+      throw ConfigError(source, "fit.jacobian", "analytic", problem);
   size_t m = 0;
   for (const auto& t : pb.targets) m += t.x.size();
   if (m < pb.parameters.size())

@@ -42,35 +42,62 @@ Material material_at(const FitProblem& pb, const std::vector<double>& theta) {
 // range, the end segments' slopes outside it. A run that stopped short (too
 // stiff for the force headroom, or a failed solve) then gives a residual that
 // grows smoothly with the distance to the target rather than NaN.
-std::vector<double> sample(Curve c, const std::vector<double>& xs) {
-  std::vector<std::pair<double, double>> pts;
+// With `columns` (per-sample values aligned with c, e.g. d y / d ln θ),
+// each column is interpolated with the same weights into `columns_out`.
+std::vector<double> sample(Curve c, const std::vector<double>& xs,
+                           const std::vector<std::vector<double>>* columns = nullptr,
+                           std::vector<std::vector<double>>* columns_out = nullptr) {
+  struct Point {
+    double x, y;
+    size_t index;
+  };
+  std::vector<Point> pts;
   for (size_t i = 0; i < c.size(); ++i)
-    if (std::isfinite(c.x[i]) && std::isfinite(c.y[i])) pts.emplace_back(c.x[i], c.y[i]);
-  std::stable_sort(pts.begin(), pts.end(), [](auto& a, auto& b) { return a.first < b.first; });
-  std::vector<std::pair<double, double>> u;
+    if (std::isfinite(c.x[i]) && std::isfinite(c.y[i])) pts.push_back({c.x[i], c.y[i], i});
+  std::stable_sort(pts.begin(), pts.end(), [](auto& a, auto& b) { return a.x < b.x; });
+  std::vector<Point> u;
   for (auto& p : pts)
-    if (u.empty() || p.first > u.back().first) u.push_back(p);
+    if (u.empty() || p.x > u.back().x) u.push_back(p);
   std::vector<double> out(xs.size(), 0.0);
+  const size_t nc = columns ? columns->size() : 0;
+  if (columns_out) columns_out->assign(nc, std::vector<double>(xs.size(), 0.0));
   if (u.empty()) return out;  // nothing simulated: y = 0 (finite; the step is rejected)
-  if (u.size() == 1) {
-    std::fill(out.begin(), out.end(), u[0].second);
-    return out;
-  }
   for (size_t i = 0; i < xs.size(); ++i) {
-    const double x = xs[i];
-    size_t k = std::upper_bound(u.begin(), u.end(), x, [](double v, auto& p) { return v < p.first; }) - u.begin();
-    k = std::clamp<size_t>(k, 1, u.size() - 1);
-    const auto& a = u[k - 1];
-    const auto& b = u[k];
-    out[i] = a.second + (b.second - a.second) * (x - a.first) / (b.first - a.first);
+    size_t ka = 0, kb = 0;
+    double w = 0;  // y = (1 − w) y_a + w y_b
+    if (u.size() > 1) {
+      size_t k = std::upper_bound(u.begin(), u.end(), xs[i], [](double v, auto& p) { return v < p.x; }) - u.begin();
+      k = std::clamp<size_t>(k, 1, u.size() - 1);
+      ka = k - 1;
+      kb = k;
+      w = (xs[i] - u[ka].x) / (u[kb].x - u[ka].x);
+    }
+    out[i] = u[ka].y + (u[kb].y - u[ka].y) * w;
+    for (size_t j = 0; j < nc; ++j) {
+      const auto& col = (*columns)[j];
+      (*columns_out)[j][i] = col[u[ka].index] + (col[u[kb].index] - col[u[ka].index]) * w;
+    }
   }
   return out;
+}
+
+// The energy family whose energy is linear in a parameter (analytic
+// sensitivities), or "" when there is none.
+std::string linear_family(FitParameter p) {
+  switch (p) {
+    case FitParameter::BendingStiffness: return "bending";
+    case FitParameter::WrappingStiffness: return "wrapping";
+    case FitParameter::Youngs: return "stretch";
+    default: return "";
+  }
 }
 
 // Whether a parameter enters a target's simulation at all. When it does
 // not (damping in a quasi-static run, friction with friction off) its
 // Jacobian column for that target is exactly zero and its runs are skipped.
-bool affects(const TargetSpec& t, FitParameter p) {
+}  // namespace
+
+bool parameter_affects(const TargetSpec& t, FitParameter p) {
   const Effects& e = t.effects;
   switch (p) {
     case FitParameter::BendingStiffness: return e.bending;
@@ -84,23 +111,62 @@ bool affects(const TargetSpec& t, FitParameter p) {
   return true;
 }
 
+std::string analytic_jacobian_problem(const FitProblem& pb) {
+  for (const TargetSpec& t : pb.targets) {
+    bool any = false;
+    for (const ParameterSpec& p : pb.parameters) {
+      if (!parameter_affects(t, p.id)) continue;
+      any = true;
+      if (linear_family(p.id).empty())
+        return "parameter " + p.name + " enters target " + t.name +
+               " but is not an energy-linear parameter (analytic: k_b, k_w, Y); use \"central\"";
+    }
+    if (!any) continue;
+    const ProtocolOptions& o = t.protocol;
+    if (o.kind != ProtocolKind::Tensile || o.rate || t.data != CurveData::Force ||
+        (t.effects.friction && t.effects.sliding))
+      return "target " + t.name + " is not a quasi-static tensile force curve without friction (" +
+             to_string(o.kind) + (o.rate ? ", dynamic" : "") +
+             (t.effects.friction && t.effects.sliding ? ", friction on" : "") +
+             "); analytic sensitivities exist only there; use \"central\"";
+  }
+  return "";
+}
+
+namespace {
+
 struct TargetRun {
   std::vector<double> y;
   bool complete = true;
+  std::vector<std::vector<double>> dy;  // per requested family: d y / d ln θ at the target's x
 };
 
-TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& m) {
+TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& m,
+                     const std::vector<std::string>& families = {}) {
   TargetRun out;
   Curve c;
+  std::vector<std::vector<double>> columns;
   try {
-    const ProtocolResult r = run_protocol(pb.swatch, m, t.effects, t.protocol);
+    ProtocolOptions options = t.protocol;
+    options.sensitivities = families;
+    const ProtocolResult r = run_protocol(pb.swatch, m, t.effects, options);
     if (t.data == CurveData::Recovery) {
       if (r.release) c = r.release->recovery;
     } else {
       c = r.curve.select(t.branch);
+      // The selected branch's rows of each sensitivity column.
+      for (const auto& [family, values] : r.sensitivity) {
+        std::vector<double> col;
+        for (size_t i = 0; i < r.curve.size(); ++i)
+          if (r.curve.branch[i] == t.branch) col.push_back(values[i]);
+        columns.push_back(std::move(col));
+      }
     }
-  } catch (const NumericalError&) {
-    out.complete = false;  // the mount failed: an empty curve, a finite but poor residual
+  } catch (const NumericalError& e) {
+    // The mount (or an analytic sensitivity) failed: an empty curve, a
+    // finite but poor residual, and zero derivatives.
+    out.complete = false;
+    columns.clear();
   }
   // Complete: the simulated curve covers the target's range (a tensile run
   // driven to max_strain is "incomplete" to `knitcal run`, but that is the
@@ -111,7 +177,8 @@ TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& 
     const double tmax = *std::max_element(t.x.begin(), t.x.end());
     if (cmax < tmax * (1 - 1e-6)) out.complete = false;
   }
-  out.y = sample(c, t.x);
+  if (!families.empty() && columns.size() != families.size()) columns.assign(families.size(), std::vector<double>(c.size(), 0.0));
+  out.y = sample(c, t.x, families.empty() ? nullptr : &columns, families.empty() ? nullptr : &out.dy);
   return out;
 }
 
@@ -119,8 +186,14 @@ TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& 
 // thread every run is kept to one OpenMP thread: two runs side by side use
 // the two cores better than one run's parallel assembly (small swatches
 // assemble serially anyway).
-std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<std::pair<Material, int>>& jobs,
-                               int threads, std::atomic<int>& counter) {
+struct Job {
+  Material material;
+  int target = 0;
+  std::vector<std::string> families;  // analytic sensitivities wanted
+};
+
+std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<Job>& jobs, int threads,
+                               std::atomic<int>& counter) {
   std::vector<TargetRun> out(jobs.size());
   std::atomic<size_t> next{0};
   std::exception_ptr error;
@@ -129,7 +202,7 @@ std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<std::pair
     if (limit_omp) omp_set_num_threads(1);
     for (size_t i; (i = next++) < jobs.size();) {
       try {
-        out[i] = run_target(pb, pb.targets[jobs[i].second], jobs[i].first);
+        out[i] = run_target(pb, pb.targets[jobs[i].target], jobs[i].material, jobs[i].families);
         ++counter;
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mutex);
@@ -187,6 +260,12 @@ class Evaluator {
     }
     const int p = static_cast<int>(pb_.parameters.size());
     const int T = static_cast<int>(pb_.targets.size());
+    if (need_J && pb_.options.jacobian == "analytic") {
+      evaluate_analytic(*e, need_r);
+      if (need_r) cache_.push_front(e);
+      if (cache_.size() > 8) cache_.pop_back();
+      return e;
+    }
     // One batch: the centre (when not cached) and the two-sided runs.
     std::vector<std::vector<double>> points;
     if (need_r) points.push_back(theta);
@@ -208,16 +287,16 @@ class Evaluator {
     }
     // Jobs: every target at the centre; at the perturbed points only the
     // targets the parameter enters (-1: skipped, an exactly zero column).
-    std::vector<std::pair<Material, int>> jobs;
+    std::vector<Job> jobs;
     std::vector<int> job_of(points.size() * T, -1);
     for (size_t k = 0; k < points.size(); ++k) {
       const Material m = material_at(pb_, points[k]);
       const bool centre = need_r && k == 0;
       const int j = centre ? -1 : static_cast<int>((k - (need_r ? 1 : 0)) / 2);
       for (int t = 0; t < T; ++t) {
-        if (!centre && !affects(pb_.targets[t], pb_.parameters[j].id)) continue;
+        if (!centre && !parameter_affects(pb_.targets[t], pb_.parameters[j].id)) continue;
         job_of[k * T + t] = static_cast<int>(jobs.size());
-        jobs.emplace_back(m, t);
+        jobs.push_back(Job{m, t, {}});
       }
     }
     const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
@@ -255,6 +334,49 @@ class Evaluator {
   }
 
  private:
+  // Residuals and Jacobian from one run per target at θ, each with the
+  // analytic sensitivities of the parameters that enter it (the problem
+  // was checked by analytic_jacobian_problem when the file was read).
+  void evaluate_analytic(Entry& e, bool need_r) {
+    const int p = static_cast<int>(pb_.parameters.size());
+    const int T = static_cast<int>(pb_.targets.size());
+    const Material m = material_at(pb_, e.theta);
+    std::vector<Job> jobs;
+    std::vector<std::vector<int>> column_of(T);  // per target: parameter j → sensitivity column (−1: none)
+    for (int t = 0; t < T; ++t) {
+      Job job{m, t, {}};
+      column_of[t].assign(p, -1);
+      for (int j = 0; j < p; ++j)
+        if (parameter_affects(pb_.targets[t], pb_.parameters[j].id)) {
+          column_of[t][j] = static_cast<int>(job.families.size());
+          job.families.push_back(linear_family(pb_.parameters[j].id));
+        }
+      jobs.push_back(job);
+    }
+    const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
+    if (need_r) {
+      e.r.resize(m_);
+      e.complete.clear();
+    }
+    e.J.setZero(m_, p);
+    for (int t = 0; t < T; ++t) {
+      const TargetSpec& ts = pb_.targets[t];
+      const TargetRun& run = runs[t];
+      for (size_t i = 0; i < ts.x.size(); ++i) {
+        if (need_r) e.r[offset_[t] + i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale;
+        for (int j = 0; j < p; ++j) {
+          const int c = column_of[t][j];
+          if (c < 0 || run.dy.empty()) continue;
+          // d/dθ of the internal parameter: ln θ, or θ itself for a linear one.
+          const ParameterSpec& ps = pb_.parameters[j];
+          const double chain = ps.log ? 1.0 : 1.0 / to_natural(ps, e.theta[j]);
+          e.J(offset_[t] + i, j) = run.dy[c][i] * chain * ts.weight / ts.scale;
+        }
+      }
+      if (need_r) e.complete.push_back(run.complete ? 1 : 0);
+    }
+  }
+
   std::shared_ptr<Entry> find(const std::vector<double>& theta) {
     // Most recently used first; a hit moves to the front.
     for (auto it = cache_.begin(); it != cache_.end(); ++it)
@@ -439,8 +561,8 @@ class Progress : public ceres::IterationCallback {
 
 std::vector<std::vector<double>> simulate_targets(const FitProblem& pb, const Material& material,
                                                   std::vector<int>* complete) {
-  std::vector<std::pair<Material, int>> jobs;
-  for (size_t t = 0; t < pb.targets.size(); ++t) jobs.emplace_back(material, static_cast<int>(t));
+  std::vector<Job> jobs;
+  for (size_t t = 0; t < pb.targets.size(); ++t) jobs.push_back(Job{material, static_cast<int>(t), {}});
   std::atomic<int> counter{0};
   const auto runs = run_all(pb, jobs, pb.options.threads, counter);
   std::vector<std::vector<double>> out;

@@ -8,7 +8,8 @@
 //
 // stiffness-like parameters in log space (they span decades), μ linear;
 // Jacobians by central differences, the 2p runs of one Jacobian evaluated in
-// parallel. Uncertainty from ceres::Covariance (DENSE_SVD) scaled by the
+// parallel, or analytic (one run per target: the implicit-function
+// derivative of every load step's equilibrium, see fit/README.md). Uncertainty from ceres::Covariance (DENSE_SVD) scaled by the
 // residual variance, with a `determined` flag per parameter.
 //
 // File format (every key checked; errors are ConfigError naming the fit
@@ -30,8 +31,9 @@
 //                   weight (1), scale = "rms" | "max", x_min, x_max (crop),
 //                   force_headroom (4: tensile max_force = headroom · max |y|)
 //   [fit]           loss = "none"|"huber"|"cauchy", loss_scale, max_iterations,
-//                   jacobian = "central" (| "analytic": not available, see
-//                   fit/README.md), tolerance, fd_step, threads
+//                   jacobian = "central" | "analytic" (implicit-function
+//                   sensitivities: quasi-static tensile targets without
+//                   friction, parameters k_b, k_w, Y), tolerance, fd_step, threads
 #include <functional>
 #include <optional>
 #include <string>
@@ -142,6 +144,15 @@ struct FitRunOptions {
   std::optional<int> max_iterations;
   std::function<void(const std::string&)> log;  // progress lines (stderr in the command)
 };
+
+// Whether a parameter enters a target's simulation at all (damping does not
+// enter a quasi-static run, friction a run with friction off): when it does
+// not, its Jacobian column for that target is exactly zero.
+bool parameter_affects(const TargetSpec& target, FitParameter parameter);
+// Empty when jacobian = "analytic" can serve the problem: every parameter
+// that enters a target is energy-linear (k_b, k_w, Y) and every such target
+// is a quasi-static tensile force curve without friction; else the reason.
+std::string analytic_jacobian_problem(const FitProblem& problem);
 
 // Runs the fit. Throws InputError / NumericalError.
 FitResult run_fit(const FitProblem& problem, const FitRunOptions& run = {});

@@ -159,8 +159,17 @@ TEST_F(FitConfig, TargetOptions) {
 TEST_F(FitConfig, FitOptions) {
   expect_error(base(kb(), target("good.csv"), "[fit]\nloss = \"l1\"\n"), "fit.loss", {"huber", "l1"});
   expect_error(base(kb(), target("good.csv"), "[fit]\nloss_scale = -1\n"), "fit.loss_scale", {"positive"});
+  // Analytic sensitivities exist for quasi-static tensile targets without
+  // friction and energy-linear parameters only.
   expect_error(base(kb(), target("good.csv"), "[fit]\njacobian = \"analytic\"\n"), "fit.jacobian",
-               {"hook", "central"});
+               {"friction on", "central"});
+  expect_error(base(kb("[[parameters]]\nname = \"mu\"\nlower = 0\nupper = 1\n"), target("good.csv"),
+                    "[fit]\njacobian = \"analytic\"\n"),
+               "fit.jacobian", {"mu", "k_b, k_w, Y"});
+  expect_error(base(kb(), target("good.csv"), "[fit]\njacobian = \"forward\"\n"), "fit.jacobian", {"forward"});
+  const FitProblem ok =
+      load(base(kb(), target("good.csv", "effects = \"-friction\"\n"), "[fit]\njacobian = \"analytic\"\n"));
+  EXPECT_EQ(ok.options.jacobian, "analytic");
   expect_error(base(kb(), target("good.csv"), "[fit]\nmax_iterations = -2\n"), "fit.max_iterations", {"-2"});
   expect_error(base(kb(), target("good.csv"), "[fit]\nfd_step = 2.0\n"), "fit.fd_step", {"2.0"});
 }

@@ -87,6 +87,35 @@ TEST(FitRecovery, DISABLED_RecoversBendingAndWrappingWithin5Percent) {
   fs::remove(run.checkpoint);
 }
 
+// The same recovery with analytic Jacobians (data/fits/recovery_analytic.toml):
+// one run per target and Jacobian, each solving the implicit-function
+// sensitivity of every load step's equilibrium, instead of two runs per
+// parameter and target.
+TEST(FitRecovery, AnalyticJacobianRecoversBendingAndWrappingWithin5Percent) {
+  const FitProblem pb = load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery_analytic.toml");
+  ASSERT_EQ(pb.options.jacobian, "analytic");
+  const FitResult r = run_fit(pb);
+  ASSERT_EQ(r.names, (std::vector<std::string>{"k_b", "k_w"}));
+  const double truth[2] = {kTrueKb, kTrueKw};
+  for (int j = 0; j < 2; ++j) {
+    const double err = r.value[j] - truth[j];
+    std::printf("[measured] analytic: %s = %.6g (truth %.6g, start %.3g): error %+.3f %%, std %.3g (%.3f %%), "
+                "|error|/std %.2f\n",
+                r.names[j].c_str(), r.value[j], truth[j], r.start[j], 100 * err / truth[j], r.std[j],
+                100 * r.std[j] / truth[j], std::abs(err) / r.std[j]);
+    EXPECT_LT(std::abs(err) / truth[j], 0.05) << r.names[j];
+    EXPECT_TRUE(r.determined[j]);
+    EXPECT_LT(std::abs(err), 3 * r.std[j]) << r.names[j];
+  }
+  for (const auto& t : r.targets) {
+    std::printf("[measured] analytic: target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(),
+                100 * t.relative_rms);
+    EXPECT_LT(t.relative_rms, 0.03);
+  }
+  std::printf("[measured] analytic: %zu iterations, %d simulations, %.1f s\n",
+              r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s);
+}
+
 // Damping cannot be seen in quasi-static runs (no inertia, no damping): its
 // Jacobian columns are exactly zero; alpha and beta must come out
 // undetermined (std NaN), not "fitted", while k_b stays determined.
