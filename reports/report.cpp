@@ -482,20 +482,30 @@ void fit_section(Builder& b, const FitData& f) {
         << cells << " using 1:2:4 with labels font ',12'\n";
     });
   }
-  if (!f.cost.empty()) {
+  // Ceres records a step whose evaluation failed (outside the bounds, a
+  // failed run) with the largest double as its cost: those stay off the plot.
+  std::vector<double> plotted_iteration, plotted_cost;
+  for (size_t i = 0; i < f.cost.size(); ++i)
+    if (std::isfinite(f.cost[i]) && f.cost[i] < 1e300) {
+      plotted_iteration.push_back(f.iteration[i]);
+      plotted_cost.push_back(f.cost[i]);
+    }
+  if (!plotted_cost.empty()) {
     bool positive = true;
-    for (double c : f.cost) positive = positive && c > 0;
-    md << "## Convergence\n\n" << f.cost.size() << " iterations recorded; cost " << num(f.cost.front())
-       << " → " << num(f.cost.back());
+    for (double c : plotted_cost) positive = positive && c > 0;
+    md << "## Convergence\n\n" << f.cost.size() << " iterations recorded; cost " << num(plotted_cost.front())
+       << " → " << num(plotted_cost.back());
     if (!f.wall_s.empty()) md << ", " << num(f.wall_s.back(), 3) << " s wall";
+    if (plotted_cost.size() < f.cost.size())
+      md << "; " << f.cost.size() - plotted_cost.size() << " rejected steps whose evaluation failed are not plotted";
     md << ".\n\n";
     b.figure("cost", "cost per iteration", 900, 550, [&](GnuplotFigure& fig) {
       Range xr, yr;
-      xr.add(f.iteration);
-      yr.add(f.cost);
+      xr.add(plotted_iteration);
+      yr.add(plotted_cost);
       std::ostringstream d;
       d.precision(10);
-      for (size_t i = 0; i < f.cost.size(); ++i) d << f.iteration[i] << " " << f.cost[i] << "\n";
+      for (size_t i = 0; i < plotted_cost.size(); ++i) d << plotted_iteration[i] << " " << plotted_cost[i] << "\n";
       auto& s = fig.script();
       s << "set title 'fit cost per iteration'\nset xlabel 'iteration'\nset ylabel 'cost'\n"
         << "set grid lc rgb '#dddddd'\nunset key\nset xrange " << xr.gp() << "\n";

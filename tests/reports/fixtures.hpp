@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -244,7 +245,9 @@ inline void write_fit(const std::string& path) {
   std::vector<double> cost, wall;
   for (int i = 0; i < 12; ++i) {
     it.push_back(i);
-    cost.push_back(3.0 * std::exp(-0.6 * i) + 1e-3);
+    // Iteration 5: a step whose evaluation failed (outside the bounds);
+    // Ceres records its cost as the largest double.
+    cost.push_back(i == 5 ? std::numeric_limits<double>::max() : 3.0 * std::exp(-0.6 * i) + 1e-3);
     wall.push_back(0.8 * (i + 1));
   }
   f.write("/history/iteration", it, {it.size()});

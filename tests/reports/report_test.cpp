@@ -138,6 +138,8 @@ TEST(Report, FitTargetsParametersCorrelationCost) {
   EXPECT_NE(md.find("| simulations | 96 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| k_b | 1 | 0.85 | -0.2 |"), std::string::npos) << md;  // correlation row
   EXPECT_NE(md.find("| tensile_wale | 16 | 0.12 | 0.031 |"), std::string::npos) << md;
+  // The failed evaluation's "cost" (the largest double) stays off the plot.
+  EXPECT_NE(md.find("1 rejected steps whose evaluation failed are not plotted"), std::string::npos) << md;
   testing::keep(s.dir, "fit");
 }
 
