@@ -190,6 +190,24 @@ class StencilTerm final : public EnergyTerm {
 
   void hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
                        Eigen::VectorXd& out, bool project) const override {
+    for_each_product(config, direction, project, [&](size_t i, const Vec<N>& hd) {
+      for (int k = 0; k < N; ++k)
+        if (free_[i][k] >= 0) out[free_[i][k]] += hd[k];
+    });
+  }
+
+  void add_full_hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
+                                Eigen::VectorXd& out) const override {
+    for_each_product(config, direction, false, [&](size_t i, const Vec<N>& hd) {
+      for (int k = 0; k < N; ++k) out[full_[i][k]] += hd[k];
+    });
+  }
+
+ private:
+  // Calls add(i, H_i d_i) for every instance i that `direction` touches.
+  template <class Add>
+  void for_each_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction, bool project,
+                        Add&& add) const {
     Vec<N> q, d;
     for (size_t i = 0; i < full_.size(); ++i) {
       bool any = false;
@@ -200,29 +218,10 @@ class StencilTerm final : public EnergyTerm {
       if (!any) continue;
       for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
       const LocalEnergy<N> e = fn_(q, params_[i], Need::Hessian);
-      const Vec<N> hd = (project ? projected(e.hessian) : e.hessian) * d;
-      for (int k = 0; k < N; ++k)
-        if (free_[i][k] >= 0) out[free_[i][k]] += hd[k];
+      add(i, Vec<N>((project ? projected(e.hessian) : e.hessian) * d));
     }
   }
 
-  void add_full_hessian_product(const Eigen::VectorXd& config, const Eigen::VectorXd& direction,
-                                Eigen::VectorXd& out) const override {
-    Vec<N> q, d;
-    for (size_t i = 0; i < full_.size(); ++i) {
-      bool any = false;
-      for (int k = 0; k < N; ++k) {
-        d[k] = direction[full_[i][k]];
-        any = any || d[k] != 0;
-      }
-      if (!any) continue;
-      for (int k = 0; k < N; ++k) q[k] = config[full_[i][k]];
-      const Vec<N> hd = fn_(q, params_[i], Need::Hessian).hessian * d;
-      for (int k = 0; k < N; ++k) out[full_[i][k]] += hd[k];
-    }
-  }
-
- private:
   std::string name_;
   Fn fn_;
   std::vector<std::array<int, N>> full_;

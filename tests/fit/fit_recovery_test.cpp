@@ -32,6 +32,31 @@ fs::path temp(const std::string& name) {
   return fs::temp_directory_path() / ("knitcal_fit_" + name + "_" + std::to_string(::getpid()));
 }
 
+// k_b and k_w within 5 % of the truth, determined, with a std that covers
+// the error (3σ: a 99.7 % interval); every target fitted to the noise level.
+void expect_recovered(const FitResult& r, const char* label) {
+  ASSERT_EQ(r.names, (std::vector<std::string>{"k_b", "k_w"}));
+  const double truth[2] = {kTrueKb, kTrueKw};
+  for (int j = 0; j < 2; ++j) {
+    const double err = r.value[j] - truth[j];
+    std::printf("[measured] %s: %s = %.6g (truth %.6g, start %.3g): error %+.3f %%, std %.3g (%.3f %%), "
+                "|error|/std %.2f\n",
+                label, r.names[j].c_str(), r.value[j], truth[j], r.start[j], 100 * err / truth[j], r.std[j],
+                100 * r.std[j] / truth[j], std::abs(err) / r.std[j]);
+    EXPECT_LT(std::abs(err) / truth[j], 0.05) << r.names[j];
+    EXPECT_TRUE(r.determined[j]);
+    EXPECT_LT(std::abs(err), 3 * r.std[j]) << r.names[j];
+  }
+  for (const auto& t : r.targets) {
+    std::printf("[measured] %s: target %s: relative RMS %.3f %% (noise 1 %%)\n", label, t.name.c_str(),
+                100 * t.relative_rms);
+    EXPECT_LT(t.relative_rms, 0.03);
+    EXPECT_TRUE(t.complete);
+  }
+  std::printf("[measured] %s: %zu iterations, %d simulations, %.1f s\n", label,
+              r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s);
+}
+
 // Known to be fragile (README, Fitting): the quasi-static curves switch
 // between neighbouring equilibria, so the objective depends on round-off.
 // Measured on the same source: one build recovers k_b and k_w to +0.009 %
@@ -46,26 +71,8 @@ TEST(FitRecovery, DISABLED_RecoversBendingAndWrappingWithin5Percent) {
   run.checkpoint = out.string() + ".checkpoint";
   const FitResult r = run_fit(pb, run);
   write_fit_result(out.string(), pb, r, "test");
-  ASSERT_EQ(r.names, (std::vector<std::string>{"k_b", "k_w"}));
-  const double truth[2] = {kTrueKb, kTrueKw};
-  for (int j = 0; j < 2; ++j) {
-    const double err = r.value[j] - truth[j];
-    std::printf("[measured] %s = %.6g (truth %.6g, start %.3g): error %+.3f %%, std %.3g (%.3f %%), |error|/std %.2f\n",
-                r.names[j].c_str(), r.value[j], truth[j], r.start[j], 100 * err / truth[j], r.std[j],
-                100 * r.std[j] / truth[j], std::abs(err) / r.std[j]);
-    EXPECT_LT(std::abs(err) / truth[j], 0.05) << r.names[j];
-    EXPECT_TRUE(r.determined[j]);
-    // The reported std covers the error (3σ: a 99.7 % interval).
-    EXPECT_LT(std::abs(err), 3 * r.std[j]) << r.names[j];
-  }
-  for (const auto& t : r.targets) {
-    std::printf("[measured] target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(), 100 * t.relative_rms);
-    EXPECT_LT(t.relative_rms, 0.03);
-    EXPECT_TRUE(t.complete);
-  }
-  std::printf("[measured] %zu iterations, %d simulations, %.1f s, converged %d (%s)\n",
-              r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s,
-              r.converged, r.message.c_str());
+  expect_recovered(r, "central");
+  std::printf("[measured] central: converged %d (%s)\n", r.converged, r.message.c_str());
   // (Not required to "converge" by Ceres' tests: near the optimum the cost
   // has a noise floor from the Newton tolerance, and LM may end on rejected
   // steps at max_iterations; the answer is what is checked.)
@@ -94,26 +101,7 @@ TEST(FitRecovery, DISABLED_RecoversBendingAndWrappingWithin5Percent) {
 TEST(FitRecovery, AnalyticJacobianRecoversBendingAndWrappingWithin5Percent) {
   const FitProblem pb = load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery_analytic.toml");
   ASSERT_EQ(pb.options.jacobian, "analytic");
-  const FitResult r = run_fit(pb);
-  ASSERT_EQ(r.names, (std::vector<std::string>{"k_b", "k_w"}));
-  const double truth[2] = {kTrueKb, kTrueKw};
-  for (int j = 0; j < 2; ++j) {
-    const double err = r.value[j] - truth[j];
-    std::printf("[measured] analytic: %s = %.6g (truth %.6g, start %.3g): error %+.3f %%, std %.3g (%.3f %%), "
-                "|error|/std %.2f\n",
-                r.names[j].c_str(), r.value[j], truth[j], r.start[j], 100 * err / truth[j], r.std[j],
-                100 * r.std[j] / truth[j], std::abs(err) / r.std[j]);
-    EXPECT_LT(std::abs(err) / truth[j], 0.05) << r.names[j];
-    EXPECT_TRUE(r.determined[j]);
-    EXPECT_LT(std::abs(err), 3 * r.std[j]) << r.names[j];
-  }
-  for (const auto& t : r.targets) {
-    std::printf("[measured] analytic: target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(),
-                100 * t.relative_rms);
-    EXPECT_LT(t.relative_rms, 0.03);
-  }
-  std::printf("[measured] analytic: %zu iterations, %d simulations, %.1f s\n",
-              r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s);
+  expect_recovered(run_fit(pb), "analytic");
 }
 
 // Damping cannot be seen in quasi-static runs (no inertia, no damping): its
