@@ -69,7 +69,7 @@ void register_bench(CLI::App& app) {
   step->add_option("--steps", *timed, "timed steps per size and scheme (the median is reported)");
   step->add_option("--schemes", *schemes, "newton (converged) and/or linearised (one step)");
   step->add_option("--linear-solver", *solver, "auto, cholesky or pcg");
-  step->add_option("--projection", *projection, "PSD projection of term Hessians: adaptive, always, never");
+  step->add_option("--projection", *projection, "PSD projection of term Hessians: adaptive, always, never, or shifted (exact Hessian, Levenberg–Marquardt shift)");
   step->add_flag("--json", *json, "one JSON object per size and scheme on stdout");
   register_bench_protocols(*bench);
   bench->require_subcommand(1);

@@ -22,7 +22,8 @@ Projection parse_projection(const std::string& name, const std::string& source,
   if (name == "adaptive") return Projection::Adaptive;
   if (name == "always") return Projection::Always;
   if (name == "never") return Projection::Never;
-  throw ConfigError(source, key, name, "unknown projection; known: adaptive, always, never");
+  if (name == "shifted") return Projection::Shifted;
+  throw ConfigError(source, key, name, "unknown projection; known: adaptive, always, never, shifted");
 }
 
 std::string NewtonOptions::validate() const {
@@ -43,7 +44,8 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
   const Eigen::SparseMatrix<double>* H = nullptr;
   Eigen::SparseMatrix<double> regularised;
 
-  bool projected = opt.projection != Projection::Never;
+  bool projected = opt.projection != Projection::Never && opt.projection != Projection::Shifted;
+  double lm = 0;  // Shifted: the current relative shift λ
   objective.set_projection(projected);
   auto t0 = Clock::now();
   double phi = objective.eval(q, Need::Hessian, &g, &H);
@@ -103,7 +105,28 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
       }
       return true;
     };
-    bool solved = solve_shifted(projected ? 1e2 : 1e-6);
+    bool solved = false;
+    if (opt.projection == Projection::Shifted) {
+      // H + λ|diag H|: grow λ until the factorisation succeeds with descent.
+      for (int tries = 0; tries < 14 && !solved; ++tries) {
+        if (lm > 0) {
+          regularised = *H;
+          double diag_scale = 0;
+          for (int k = 0; k < regularised.outerSize(); ++k)
+            for (Eigen::SparseMatrix<double>::InnerIterator e(regularised, k); e; ++e)
+              if (e.row() == e.col()) diag_scale = std::max(diag_scale, std::abs(e.value()));
+          for (int k = 0; k < regularised.outerSize(); ++k)
+            for (Eigen::SparseMatrix<double>::InnerIterator e(regularised, k); e; ++e)
+              if (e.row() == e.col()) e.valueRef() += lm * (std::abs(e.value()) + 1e-12 * diag_scale);
+          ++r.regularisations;
+        }
+        solved = solver.factorize(lm > 0 ? regularised : *H) && solver.solve(-g, dq) && dq.dot(g) < 0;
+        if (!solved) lm = lm == 0 ? 1e-6 : lm * 10;
+      }
+      shift = lm;
+    } else {
+      solved = solve_shifted(projected ? 1e2 : 1e-6);
+    }
     if (!solved && !projected && opt.projection == Projection::Adaptive) {
       // The exact Hessian is indefinite here: go back to the projected one.
       projected = true;
@@ -148,6 +171,11 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     if (!accepted) {
       r.message = "line search failed to decrease the objective";
       return r;
+    }
+    if (opt.projection == Projection::Shifted) {
+      // Trust the quadratic model more after a full step, less after a cut.
+      if (alpha == 1.0) lm = lm < 1e-9 ? 0.0 : lm * 0.1;
+      else if (alpha < 0.25) lm = std::max(lm * 10, 1e-6);
     }
     if (opt.verbose)
       std::fprintf(stderr, "newton %3d: residual %.3e objective %.9e step %.3e (alpha %.3g, shift %.1e)\n",

@@ -29,7 +29,10 @@ class Objective {
 // projected far from equilibrium (robust descent), the exact Hessian once the
 // residual is below `exact_below` (quadratic convergence), falling back to the
 // projected one whenever the exact one is not positive definite.
-enum class Projection { Always, Never, Adaptive };
+// Shifted: the exact Hessian with a Levenberg–Marquardt diagonal shift
+// λ·|diag H| that grows where the Hessian is indefinite or a step has to be
+// cut back, and shrinks after full steps (no PSD projection at all).
+enum class Projection { Always, Never, Adaptive, Shifted };
 Projection parse_projection(const std::string& name, const std::string& source,
                             const std::string& key);
 

@@ -20,6 +20,8 @@
 #include "sim/presets.hpp"
 #include "sim/swatch.hpp"
 
+#include <Eigen/SparseCholesky>
+
 namespace knitcal {
 namespace {
 
@@ -232,6 +234,32 @@ TEST(Simulator, StaticEquilibriumWithClampedBottomRowAndGravity) {
     for (int k = 0; k < num_nodes(m); ++k) y_top = std::max(y_top, sim.config[x_index(k) + 1]);
     EXPECT_GT(y_top, y_clamp);
   }
+}
+
+// The Levenberg–Marquardt mode (exact Hessian, adaptive diagonal shift, no
+// PSD projection) reaches a static equilibrium that is a strict local
+// minimum, not a saddle: the exact Hessian there is positive definite.
+TEST(Simulator, ShiftedNewtonReachesAMinimumNotASaddle) {
+  Effects fx = Effects::all();
+  fx.friction = false;
+  Model m = make_model(4, 4, sweater(), fx);
+  m.layout.prescribe_nodes(course_heads(m, 0));
+  SimulatorOptions o = options_for(m, 1e-3);
+  o.newton.projection = Projection::Shifted;
+  Simulator sim(m, o);
+  sim.layout_changed();
+  const StepStats st = sim.solve_static();
+  std::printf("[statics] shifted Newton: converged %d, %d iterations, residual %.3e\n", st.converged ? 1 : 0,
+              st.newton_iterations, st.residual);
+  ASSERT_TRUE(st.converged);
+  EXPECT_LE(scaled_gradient(sim, false), o.newton.tolerance);
+  Eigen::VectorXd g;
+  sim.assembler().assemble(sim.config, Need::Hessian, &g, false);
+  const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt(sim.assembler().hessian());
+  ASSERT_EQ(ldlt.info(), Eigen::Success);
+  const double smallest = ldlt.vectorD().minCoeff(), largest = ldlt.vectorD().maxCoeff();
+  std::printf("[statics] shifted Newton: LDLᵀ pivots of the exact Hessian in [%.3e, %.3e]\n", smallest, largest);
+  EXPECT_GT(smallest, 0);
 }
 
 // With the anchors iterated to consistency (anchor_iterations > 1) the final
