@@ -346,7 +346,13 @@ void mount(Rig& rig, double force_tolerance, const ProtocolProgress& progress) {
     throw NumericalError("mounting the swatch: the static solve from the layout did not converge (residual " +
                          std::to_string(st.residual) + " after " + std::to_string(st.newton_iterations) +
                          " Newton iterations)");
-  rig.sim->options().static_max_iterations = rig.options.max_newton;
+  // The zero-force search starts from a state just relaxed from the layout,
+  // on a flat energy: its solves keep the mount's iteration limit; the load
+  // steps after it get max_newton.
+  struct LoadStepLimit {
+    Rig& rig;
+    ~LoadStepLimit() { rig.sim->options().static_max_iterations = rig.options.max_newton; }
+  } load_step_limit{rig};
   rig.set_reference();
   double f0 = rig.reaction(rig.axis);
   if (std::abs(f0) <= force_tolerance) return;

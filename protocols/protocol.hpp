@@ -56,7 +56,7 @@ struct ProtocolOptions {
   int load_steps = 40;                        // load_steps per monotone leg of the path
   int max_halvings = 10;                      // max_halvings: a load step may be halved this many times
   double tolerance = 1e-6;                    // tolerance: Newton, force-scaled residual
-  int max_newton = 200;                       // max_newton per load step
+  int max_newton = 1000;                      // max_newton per load step (slack knits: 20–90 near a snap, hundreds on 12 × 12)
   int anchor_iterations = 1;                  // anchor_iterations (friction consistency)
   double mount_tolerance_N_per_m = 0;         // mount_tolerance_N_per_m: zero-force mount within this (0: max(1e-3, 2e-3 F_m))
   std::string projection = "adaptive";        // projection: PSD projection of term Hessians (adaptive, always, never, shifted)
