@@ -225,8 +225,7 @@ LocalSensitivity local_sensitivity(Rig& rig) {
   Assembler& a = sim.assembler();
   const DofLayout& layout = rig.model.layout;
   const Eigen::VectorXd& x = sim.config;
-  Eigen::VectorXd g;
-  a.assemble(x, Need::Hessian, &g, false);
+  a.assemble(x, Need::Hessian, nullptr, false);  // the exact Hessian only
   if (!rig.sensitivity_solver.factorize(a.hessian()))
     throw NumericalError("analytic sensitivities: the exact Hessian is not positive definite at strain " +
                          std::to_string(rig.strain_b()) + " (the equilibrium is not a strict minimum)");

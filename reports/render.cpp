@@ -205,6 +205,14 @@ void check_lines(const Centrelines& lines) {
   if (points < 2) throw InputError("rendering: no yarn to draw");
 }
 
+// Checked lines' bounding box, grown by the tube radius.
+void tube_bounds(const Centrelines& lines, double radius, Vec3& lo, Vec3& hi) {
+  check_lines(lines);
+  bounds(lines, lo, hi);
+  lo -= Vec3::Constant(radius);
+  hi += Vec3::Constant(radius);
+}
+
 }  // namespace
 
 namespace {
@@ -370,11 +378,8 @@ void tube_script(GnuplotFigure& fig, const Centrelines& lines, double radius, co
 
 void render_swatch_xy(const Centrelines& lines, double radius, const std::string& png_path,
                       const SwatchPicture& pic) {
-  check_lines(lines);
   Vec3 lo, hi;
-  bounds(lines, lo, hi);
-  lo -= Vec3::Constant(radius);
-  hi += Vec3::Constant(radius);
+  tube_bounds(lines, radius, lo, hi);
   // Equal scales: a plot area of the swatch's aspect ratio leaves no bands.
   const int width = std::max(pic.width, kLeft + kRight + 100);
   int height = pic.height;
@@ -390,11 +395,8 @@ void render_swatch_xy(const Centrelines& lines, double radius, const std::string
 
 void render_swatch_3d(const Centrelines& lines, double radius, const std::string& png_path,
                       const SwatchPicture& pic) {
-  check_lines(lines);
   Vec3 lo, hi;
-  bounds(lines, lo, hi);
-  lo -= Vec3::Constant(radius);
-  hi += Vec3::Constant(radius);
+  tube_bounds(lines, radius, lo, hi);
   GnuplotFigure fig(png_path, pic.width, pic.height > 0 ? pic.height : 800);
   tube_script(fig, lines, radius, pic, lo, hi, false);
   fig.run();
