@@ -80,9 +80,9 @@ void compare(const std::string& direction, double mount_tolerance) {
 }
 
 // The course pull of a 4 × 4 garter from its zero-force mount: a smooth
-// case (the wale pull of this swatch snaps from buckled to taut across zero
-// force, and a layout gauge starts either pull in compression, where the
-// path is not a smooth function of θ and central differences jump).
+// case (the wale pull of this swatch is not: its forward and backward
+// differences disagree by 12.6 %; and a layout gauge starts either pull in
+// compression, where central differences jump).
 TEST(Sensitivity, AgreesWithCentralDifferencesOnASmoothCase) { compare("course", 1e-8); }
 
 // Where the zero-force search stops short of its tolerance (a force that
