@@ -214,9 +214,11 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
   t.scale_kind = r.string("scale").value_or("rms");
   double ss = 0, mx = 0;
   for (double y : t.y) ss += y * y, mx = std::max(mx, std::abs(y));
-  if (t.scale_kind == "rms") t.scale = std::sqrt(ss / t.y.size());
+  if (t.scale_kind == "rms" || t.scale_kind == "relative") t.scale = std::sqrt(ss / t.y.size());
   else if (t.scale_kind == "max") t.scale = mx;
-  else r.fail("scale", t.scale_kind, "must be \"rms\" or \"max\"");
+  else r.fail("scale", t.scale_kind, "must be \"rms\", \"max\" or \"relative\"");
+  if (t.scale_kind == "relative")
+    for (double y : t.y) t.sample_scale.push_back(std::max(std::abs(y), 0.01 * mx));
   if (!(t.scale > 0)) r.fail("curve", t.curve_path, "the target's y is zero everywhere: no scale to fit against");
 
   // Drive the simulation over exactly the target's abscissa range.
@@ -352,7 +354,8 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
   if (const toml::node* fn = doc.get("fit")) {
     if (!fn->is_table()) throw ConfigError(source, "fit", render(*fn), "must be a table");
     TableReader r(*fn->as_table(), source, "fit");
-    r.reject_unknown({"loss", "loss_scale", "max_iterations", "jacobian", "tolerance", "fd_step", "threads"});
+    r.reject_unknown({"loss", "loss_scale", "max_iterations", "jacobian", "lm_damping", "tolerance", "fd_step",
+                     "threads"});
     FitOptions& o = pb.options;
     o.loss = r.string("loss").value_or("none");
     if (o.loss != "none" && o.loss != "huber" && o.loss != "cauchy")
@@ -365,6 +368,9 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     o.jacobian = r.string("jacobian").value_or("central");
     if (o.jacobian != "central" && o.jacobian != "analytic")
       r.fail("jacobian", o.jacobian, "must be \"central\" or \"analytic\"");
+    o.lm_damping = r.string("lm_damping").value_or("marquardt");
+    if (o.lm_damping != "marquardt" && o.lm_damping != "levenberg")
+      r.fail("lm_damping", o.lm_damping, "must be \"marquardt\" or \"levenberg\"");
     o.tolerance = r.number("tolerance").value_or(1e-5);
     if (!(o.tolerance > 0 && o.tolerance < 1)) r.fail("tolerance", format_double(o.tolerance), "must be in (0, 1)");
     o.fd_step = r.number("fd_step").value_or(1e-2);

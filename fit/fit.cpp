@@ -304,7 +304,7 @@ class Evaluator {
     auto fill = [&](size_t k, int t, Eigen::VectorXd& r) {
       const TargetSpec& ts = pb_.targets[t];
       const TargetRun& run = runs[job_of[k * T + t]];
-      for (size_t i = 0; i < ts.x.size(); ++i) r[offset_[t] + i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale;
+      for (size_t i = 0; i < ts.x.size(); ++i) r[offset_[t] + i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale_at(i);
     };
     size_t first = 0;
     if (need_r) {
@@ -363,14 +363,14 @@ class Evaluator {
       const TargetSpec& ts = pb_.targets[t];
       const TargetRun& run = runs[t];
       for (size_t i = 0; i < ts.x.size(); ++i) {
-        if (need_r) e.r[offset_[t] + i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale;
+        if (need_r) e.r[offset_[t] + i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale_at(i);
         for (int j = 0; j < p; ++j) {
           const int c = column_of[t][j];
           if (c < 0 || run.dy.empty()) continue;
           // d/dθ of the internal parameter: ln θ, or θ itself for a linear one.
           const ParameterSpec& ps = pb_.parameters[j];
           const double chain = ps.log ? 1.0 : 1.0 / to_natural(ps, e.theta[j]);
-          e.J(offset_[t] + i, j) = run.dy[c][i] * chain * ts.weight / ts.scale;
+          e.J(offset_[t] + i, j) = run.dy[c][i] * chain * ts.weight / ts.scale_at(i);
         }
       }
       if (need_r) e.complete.push_back(run.complete ? 1 : 0);
@@ -635,6 +635,17 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   so.update_state_every_iteration = true;
   Progress progress(pb, run, theta, state, ev, offset, max_iterations, t0);
   so.callbacks.push_back(&progress);
+  // Levenberg–Marquardt regularises the step with D = diag(JᵀJ) (Marquardt:
+  // invariant to each parameter's scale, so a parameter the targets hardly
+  // see takes steps as large as a well-determined one, out of the box when
+  // it is nearly collinear with another) or with D = I in the internal
+  // coordinates (Levenberg: for ln-parameters a factor e counts the same
+  // for every parameter, so weakly determined ones move only as far as the
+  // cost's decrease pays for).
+  if (pb.options.lm_damping == "levenberg") {
+    so.jacobi_scaling = false;
+    so.min_lm_diagonal = so.max_lm_diagonal = 1.0;
+  }
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
 
@@ -728,7 +739,7 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
     tf.y_target = ts.y;
     double ss = 0;
     for (size_t i = 0; i < ts.x.size(); ++i) {
-      const double y = ts.y[i] + e->r[off + i] * ts.scale / ts.weight;
+      const double y = ts.y[i] + e->r[off + i] * ts.scale_at(i) / ts.weight;
       tf.y_fit.push_back(y);
       ss += (y - ts.y[i]) * (y - ts.y[i]);
     }

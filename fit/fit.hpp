@@ -28,12 +28,16 @@
 //                   x_column, y_column (CSV), data = "force" | "recovery"
 //                   (which simulated curve: the protocol curve, or a release
 //                   run's recovery, time_s vs strain), branch = "load"|"unload",
-//                   weight (1), scale = "rms" | "max", x_min, x_max (crop),
+//                   weight (1), scale = "rms" | "max" | "relative", x_min, x_max (crop),
 //                   force_headroom (4: tensile max_force = headroom · max |y|)
 //   [fit]           loss = "none"|"huber"|"cauchy", loss_scale, max_iterations,
 //                   jacobian = "central" | "analytic" (implicit-function
 //                   sensitivities: quasi-static tensile targets without
-//                   friction, parameters k_b, k_w, Y), tolerance, fd_step, threads
+//                   friction, parameters k_b, k_w, Y), tolerance, fd_step, threads,
+//                   lm_damping = "marquardt" | "levenberg" (the step's
+//                   regulariser: diag(JᵀJ), or the identity in the fitted
+//                   coordinates, which keeps weakly determined parameters
+//                   from taking the step)
 #include <functional>
 #include <optional>
 #include <string>
@@ -75,8 +79,13 @@ struct TargetSpec {
   std::string x_name, y_name;  // unit-named columns of the target
   std::vector<double> x, y;    // target samples (branch, cropped)
   double weight = 1;
-  double scale = 1;            // RMS or max |y|
+  double scale = 1;            // RMS or max |y| (RMS for "relative")
   std::string scale_kind = "rms";
+  // "relative": one scale per sample, max(|y_i|, 0.01 · max |y|), so that
+  // residuals are relative errors (multiplicative noise: the right weights
+  // for the fit and for its covariance); empty otherwise.
+  std::vector<double> sample_scale;
+  double scale_at(size_t i) const { return sample_scale.empty() ? scale : sample_scale[i]; }
 };
 
 struct FitOptions {
@@ -84,6 +93,7 @@ struct FitOptions {
   double loss_scale = 1;       // in units of the scaled residual
   int max_iterations = 30;
   std::string jacobian = "central";
+  std::string lm_damping = "marquardt";  // "marquardt" (D = diag JᵀJ) or "levenberg" (D = I in ln θ)
   double tolerance = 1e-5;     // Ceres function and parameter tolerances (the objective has a noise floor: Newton tolerance)
   double fd_step = 1e-2;       // central-difference step: in ln(k) for log parameters, absolute for linear
   int threads = 2;             // concurrent protocol runs

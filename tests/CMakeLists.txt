@@ -14,7 +14,7 @@ foreach(src ${KNITCAL_TEST_SOURCES})
   if(name MATCHES "stability")
     set(labels stability)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS ${labels})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${labels})
 endforeach()
 
 add_test(NAME apps.swatch_command

@@ -84,6 +84,21 @@ TEST_F(FitConfig, GoodFileDrivesTheProtocolOverTheTargetRange) {
   EXPECT_FALSE(t.protocol.unload);
   EXPECT_FALSE(t.effects.inertia);
   EXPECT_NEAR(t.scale, std::sqrt((1 + 4 + 25 + 144) / 4.0), 1e-12);
+  EXPECT_TRUE(t.sample_scale.empty());
+  EXPECT_EQ(t.scale_at(2), t.scale);
+}
+
+TEST_F(FitConfig, RelativeScaleWeighsEachSampleByItsOwnSize) {
+  // good.csv has y = 1, 2, 5, 12: relative residuals divide by |y_i|,
+  // floored at 1 % of the largest (0.12 here, below every sample).
+  write("small.csv", "strain,force_N_per_m\n0.05,0.001\n0.1,2\n0.2,5\n0.3,12\n");
+  const TargetSpec t = load(base(kb(), target("good.csv", "scale = \"relative\"\n"))).targets[0];
+  ASSERT_EQ(t.sample_scale.size(), 4u);
+  EXPECT_EQ(t.scale_at(0), 1.0);
+  EXPECT_EQ(t.scale_at(3), 12.0);
+  EXPECT_NEAR(t.scale, std::sqrt((1 + 4 + 25 + 144) / 4.0), 1e-12);  // what relative_rms divides by
+  const TargetSpec u = load(base(kb(), target("small.csv", "scale = \"relative\"\n"))).targets[0];
+  EXPECT_NEAR(u.scale_at(0), 0.12, 1e-15);  // the floor, not 0.001
 }
 
 TEST_F(FitConfig, RealMeanColumnsAndCropping) {
@@ -142,7 +157,7 @@ TEST_F(FitConfig, UnknownParameterAndKeys) {
 TEST_F(FitConfig, TargetOptions) {
   expect_error(base(kb(), target("missing.csv")), "targets[0].curve", {"missing.csv", "not found"});
   expect_error(base(kb(), target("good.csv", "weight = 0\n")), "targets[0].weight", {"positive"});
-  expect_error(base(kb(), target("good.csv", "scale = \"mean\"\n")), "targets[0].scale", {"rms"});
+  expect_error(base(kb(), target("good.csv", "scale = \"mean\"\n")), "targets[0].scale", {"rms", "relative", "mean"});
   expect_error(base(kb(), target("good.csv", "set = [\"load_stepz=3\"]\n")), "targets[0].set[0]",
                {"load_stepz", "unknown protocol key"});
   expect_error(base(kb(), target("good.csv", "set = [\"load_steps=1\"]\n")), "targets[0].protocol.load_steps",
@@ -170,6 +185,11 @@ TEST_F(FitConfig, FitOptions) {
   const FitProblem ok =
       load(base(kb(), target("good.csv", "effects = \"-friction\"\n"), "[fit]\njacobian = \"analytic\"\n"));
   EXPECT_EQ(ok.options.jacobian, "analytic");
+  EXPECT_EQ(ok.options.lm_damping, "marquardt");
+  expect_error(base(kb(), target("good.csv"), "[fit]\nlm_damping = \"nielsen\"\n"), "fit.lm_damping",
+               {"nielsen", "levenberg"});
+  EXPECT_EQ(load(base(kb(), target("good.csv"), "[fit]\nlm_damping = \"levenberg\"\n")).options.lm_damping,
+            "levenberg");
   expect_error(base(kb(), target("good.csv"), "[fit]\nmax_iterations = -2\n"), "fit.max_iterations", {"-2"});
   expect_error(base(kb(), target("good.csv"), "[fit]\nfd_step = 2.0\n"), "fit.fd_step", {"2.0"});
 }

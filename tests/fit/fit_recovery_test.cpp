@@ -104,6 +104,37 @@ TEST(FitRecovery, AnalyticJacobianRecoversBendingAndWrappingWithin5Percent) {
   expect_recovered(run_fit(pb), "analytic");
 }
 
+// Stiffness-proportional damping from dynamic targets
+// (data/fits/recovery_damping.toml): quasi-static wale and course pulls
+// plus the wale pull at 1 and 10 strain/s, start 3× off in k_b, k_w and β.
+// The stds are printed but their coverage is not asserted: measured, k_b's
+// and β's errors are within 1σ and 2.2σ, k_w's (+1.1 %) is 57 of its σ
+// (0.019 %), a covariance that believes the rough objective's local slope.
+TEST(FitRecovery, DampingFromTwoRates) {
+  const FitProblem pb = load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery_damping.toml");
+  const FitResult r = run_fit(pb);
+  ASSERT_EQ(r.names, (std::vector<std::string>{"k_b", "k_w", "beta"}));
+  const double truth[3] = {kTrueKb, kTrueKw, 0.01};
+  const double limit[3] = {0.05, 0.05, 0.10};
+  for (int j = 0; j < 3; ++j) {
+    const double err = r.value[j] - truth[j];
+    std::printf("[measured] damping: %s = %.6g (truth %.6g, start %.3g): error %+.3f %%, std %.3g (%.3f %%), "
+                "|error|/std %.2f\n",
+                r.names[j].c_str(), r.value[j], truth[j], r.start[j], 100 * err / truth[j], r.std[j],
+                100 * r.std[j] / truth[j], std::abs(err) / r.std[j]);
+    EXPECT_LT(std::abs(err) / truth[j], limit[j]) << r.names[j];
+    EXPECT_TRUE(r.determined[j]) << r.names[j];
+    EXPECT_TRUE(std::isfinite(r.std[j]) && r.std[j] > 0) << r.names[j];
+  }
+  for (const auto& t : r.targets) {
+    std::printf("[measured] damping: target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(),
+                100 * t.relative_rms);
+    EXPECT_LT(t.relative_rms, 0.03) << t.name;
+  }
+  std::printf("[measured] damping: %zu iterations, %d simulations, %.1f s\n",
+              r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s);
+}
+
 // Damping cannot be seen in quasi-static runs (no inertia, no damping): its
 // Jacobian columns are exactly zero; alpha and beta must come out
 // undetermined (std NaN), not "fitted", while k_b stays determined.
