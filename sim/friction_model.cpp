@@ -68,6 +68,7 @@ std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd
       p.k_w = m.wrapping_stiffness_N;
       p.rest_length = w.rest_length;
       p.rest_angle = w.sign * m.wrapping_rest_angle_rad;
+      p.degenerate_floor_fraction = m.wrapping_degenerate_floor;
       Vec<12> q;
       q << node_position(config, w.q0), node_position(config, w.q1),
           node_position(config, w.arm_u), node_position(config, w.arm_v);

@@ -43,6 +43,9 @@ constexpr ScalarField kScalars[] = {
     {"rayleigh_beta_s", &Material::rayleigh_beta_s},
 };
 constexpr std::string_view kGravityKey = "gravity_m_per_s2";
+// Optional in files (a model option added after the material format; a
+// file without it, preset or not, keeps the default 0).
+constexpr std::string_view kWrappingFloorKey = "wrapping_degenerate_floor";
 
 std::optional<FieldIssue> first_issue(const Material& m) {
   for (const auto& f : kScalars) {
@@ -73,6 +76,8 @@ std::optional<FieldIssue> first_issue(const Material& m) {
       check("jamming_factor", m.jamming_factor, m.jamming_factor >= 1, "must be at least 1"),
       positive("wrapping_stiffness_N", m.wrapping_stiffness_N),
       open_angle("wrapping_rest_angle_rad", m.wrapping_rest_angle_rad),
+      check(kWrappingFloorKey, m.wrapping_degenerate_floor,
+            m.wrapping_degenerate_floor >= 0 && m.wrapping_degenerate_floor <= 1, "must lie in [0, 1]"),
       positive("stitch_length_stiffness_N", m.stitch_length_stiffness_N),
       positive("loop_contact_stiffness_N", m.loop_contact_stiffness_N),
       positive("friction_stiffness_N_per_m", m.friction_stiffness_N_per_m),
@@ -89,6 +94,7 @@ std::vector<std::string_view> known_keys() {
   std::vector<std::string_view> keys = {"name", "preset"};
   for (const auto& f : kScalars) keys.push_back(f.key);
   keys.push_back(kGravityKey);
+  keys.push_back(kWrappingFloorKey);
   return keys;
 }
 
@@ -101,6 +107,7 @@ std::string Material::to_toml() const {
   out += "name = " + toml_util::toml_string(name) + "\n";
   for (const auto& f : kScalars) out += std::string(f.key) + " = " + format_double(this->*f.member) + "\n";
   out += std::string(kGravityKey) + " = " + toml_util::format_vec3(gravity_m_per_s2) + "\n";
+  out += std::string(kWrappingFloorKey) + " = " + format_double(wrapping_degenerate_floor) + "\n";
   return out;
 }
 
@@ -123,6 +130,7 @@ Material parse_material_toml(const std::string& text, const std::string& source)
     m.gravity_m_per_s2 = *g;
   else if (!preset_name)
     r.missing(kGravityKey);
+  if (auto x = r.number(kWrappingFloorKey)) m.wrapping_degenerate_floor = *x;
 
   if (auto issue = first_issue(m)) {
     const toml::node* given = r.node(issue->field);

@@ -15,6 +15,10 @@ struct Material {
   double jamming_factor = 10.0;              // c_j ≥ 1
   double wrapping_stiffness_N = 1e-2;        // k_w
   double wrapping_rest_angle_rad = 1.5707963267948966;  // ψ0 (sign comes from the stitch)
+  // Wrapping energy of an arm on the contact axis, as a fraction of
+  // ½ k_w L_c π² (sim/energies/wrapping.hpp): 0 fades the term out there,
+  // 1 makes it a barrier. Optional in files (default 0).
+  double wrapping_degenerate_floor = 0.0;
   double stitch_length_stiffness_N = 10.0;   // k_l
   double loop_contact_stiffness_N = 10.0;    // k_c
   double friction_stiffness_N_per_m = 1e3;   // k_f

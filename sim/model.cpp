@@ -101,6 +101,7 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
       p.k_w = mat.wrapping_stiffness_N;
       p.rest_length = w.rest_length;
       p.rest_angle = w.sign * mat.wrapping_rest_angle_rad;
+      p.degenerate_floor_fraction = mat.wrapping_degenerate_floor;
       const int i0 = x_index(w.q0), i1 = x_index(w.q1), i4 = x_index(w.arm_u),
                 i3 = x_index(w.arm_v);
       term->add({i0, i0 + 1, i0 + 2, i1, i1 + 1, i1 + 2, i4, i4 + 1, i4 + 2, i3, i3 + 1, i3 + 2},

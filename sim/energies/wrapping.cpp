@@ -93,6 +93,10 @@ LocalEnergy<12> wrapping(const Vec<12>& dofs, const WrappingParams& p, Need need
   const double EE = E.squaredNorm(), aa = a.squaredNorm(), cc = c.squaredNorm();
   const double l = std::sqrt(EE);
   const double S = EE * std::sqrt(aa * cc);
+  // At a degenerate triangle the energy is the floor (wrapping.hpp): a
+  // constant, so gradient and Hessian stay zero there.
+  const double floor = p.degenerate_floor_fraction * 0.5 * p.k_w * p.rest_length * M_PI * M_PI;
+  out.value = floor;
   if (!(S > 0) || !std::isfinite(S)) return out;  // E, a or c is zero
 
   const Vec3 va = E.cross(a), vb = E.cross(c);
@@ -127,7 +131,11 @@ LocalEnergy<12> wrapping(const Vec<12>& dofs, const WrappingParams& p, Need need
   const double d = std::remainder(psi - p.rest_angle, 2 * M_PI);
   const double f = 0.5 * kL * d * d;  // paper eq. (2)
   const double f_psi = kL * d;
-  out.value = w * f;
+  // V = floor + w·(f − floor): f where the angle is defined (w = 1), the
+  // floor at a degenerate triangle (w = 0); every ramp derivative below
+  // acts on fr = f − floor.
+  const double fr = f - floor;
+  out.value = floor + w * fr;
   if (need == Need::Value) return out;
 
   // First derivatives of x and y in (E, a, c), divided by S (X = x_z/S, Y = y_z/S).
@@ -159,7 +167,7 @@ LocalEnergy<12> wrapping(const Vec<12>& dofs, const WrappingParams& p, Need need
   }
 
   Vec9 g_z = (w * f_psi) * psi_z;
-  if (ramp) g_z += (f * w_t / theta) * q_z;
+  if (ramp) g_z += (fr * w_t / theta) * q_z;
   out.gradient = pull_back(g_z);
   if (need == Need::Gradient) return out;
 
@@ -176,7 +184,7 @@ LocalEnergy<12> wrapping(const Vec<12>& dofs, const WrappingParams& p, Need need
   Vec9 u = (0.5 * w * kL) * psi_z - (w * f_psi) * rho_z;
   double beta = 0;
   if (ramp) {
-    beta = f * w_t / theta;
+    beta = fr * w_t / theta;
     gamma_x += 2 * beta * p1;
     gamma_y += 2 * beta * p2;
     u += (f_psi * w_t / theta) * q_z;
@@ -202,7 +210,7 @@ LocalEnergy<12> wrapping(const Vec<12>& dofs, const WrappingParams& p, Need need
   H_z.block<3, 3>(6, 3) += K_ac.transpose();
 
   if (ramp) {
-    const Vec9 v = (0.5 * f * w_tt / (theta * theta)) * q_z - (2 * beta) * m;
+    const Vec9 v = (0.5 * fr * w_tt / (theta * theta)) * q_z - (2 * beta) * m;
     const Vec9 X2 = (2 * beta) * X, Y2 = (2 * beta) * Y, m4 = (4 * beta * q) * m;
     H_z.noalias() += q_z * v.transpose();
     H_z.noalias() += v * q_z.transpose();

@@ -74,6 +74,7 @@ void expect_same(const Material& a, const Material& b) {
   EXPECT_EQ(a.rayleigh_alpha_per_s, b.rayleigh_alpha_per_s);
   EXPECT_EQ(a.rayleigh_beta_s, b.rayleigh_beta_s);
   EXPECT_EQ(a.gravity_m_per_s2, b.gravity_m_per_s2);
+  EXPECT_EQ(a.wrapping_degenerate_floor, b.wrapping_degenerate_floor);
 }
 
 // A complete, valid [material] table with one line replaced or dropped.
@@ -202,6 +203,19 @@ TEST(MaterialToml, PresetAloneGivesThePresetAndItsName) {
   const Material m = parse_material_toml("[material]\npreset = \"shirt\"\n", "shirt.toml");
   expect_same(m, preset("shirt").material);
   EXPECT_EQ(m.name, "shirt");
+}
+
+// wrapping_degenerate_floor is optional with or without a preset (default 0),
+// round-trips, and must lie in [0, 1].
+TEST(MaterialToml, WrappingDegenerateFloorIsOptionalAndChecked) {
+  EXPECT_EQ(load_material_file(write_file("floorless.toml", full_material())).wrapping_degenerate_floor, 0.0);
+  const Material m = parse_material_toml("[material]\npreset = \"sweater\"\nwrapping_degenerate_floor = 1\n", "f.toml");
+  EXPECT_EQ(m.wrapping_degenerate_floor, 1.0);
+  expect_same(parse_material_toml(m.to_toml(), "round.toml"), m);
+  expect_error("floor.toml", full_material() + "wrapping_degenerate_floor = 1.5\n", "material.wrapping_degenerate_floor",
+               "1.5");
+  expect_error("floor_nan.toml", full_material() + "wrapping_degenerate_floor = nan\n",
+               "material.wrapping_degenerate_floor", "nan");
 }
 
 TEST(MaterialToml, IgnoresOtherTopLevelTables) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <numbers>
 #include <random>
@@ -361,6 +362,61 @@ TEST(Wrapping, ExactlyDegenerateIsFiniteAndZero) {
   EXPECT_TRUE(guarded.gradient.isZero(0));
   EXPECT_TRUE(guarded.hessian.isZero(0));
   EXPECT_TRUE(all_finite(wrapping(q, params(kPi / 2, 0.0), Need::Hessian)));
+}
+
+// degenerate_floor_fraction: V = floor + w·(f − floor). Inside the ramp the
+// derivatives still match finite differences (where w is not tiny: finite
+// differences of a value of size `floor` resolve w·(f − floor) only to
+// ε·floor/(w·|f − floor|), so τ = ½ and ¾ are checked, not τ → 0); at an exactly degenerate
+// triangle the value is the floor with zero derivatives; with the floor at
+// the maximum, the ramp pushes an arm away from the axis (the energy falls as
+// q grows) whatever the angle, where the fading default pulls it in.
+TEST(Wrapping, DegenerateFloorMatchesFiniteDifferencesAndRepelsFromTheAxis) {
+  for (double alpha : {1e-1, 1e-2, 1e-3}) {
+    const Vec<12> q = stitch_at(1.0, alpha, 1.9);
+    const double qd = degeneracy(q);
+    const double h = 1e-4 * length_scale(q);
+    for (double fraction : {0.5, 1.0}) {
+      for (double threshold : {2 * qd, qd / 0.75}) {
+        for (double rest : {kPi / 2, -kPi / 2}) {
+          SCOPED_TRACE(::testing::Message() << "alpha " << alpha << ", floor " << fraction << ", threshold "
+                                            << threshold << ", rest " << rest);
+          WrappingParams p = params(rest, threshold);
+          p.degenerate_floor_fraction = fraction;
+          expect_fd_agreement(q, p, h, "floored ramp");
+        }
+      }
+    }
+  }
+  const Vec3 x0 = Vec3::Zero(), x1(1e-3, 0, 0), arm(0.2e-3, 0.9e-3, 0.1e-3);
+  WrappingParams p = params(kPi / 2);
+  p.degenerate_floor_fraction = 1.0;
+  const double top = 0.5 * p.k_w * p.rest_length * kPi * kPi;
+  const LocalEnergy<12> e = wrapping(stencil(x0, x1, x0 + 0.5 * x1, x1 - arm), p, Need::Hessian);  // a ∥ E
+  EXPECT_DOUBLE_EQ(e.value, top);
+  EXPECT_TRUE(e.gradient.isZero(0));
+  EXPECT_TRUE(e.hessian.isZero(0));
+  // An arm at a small angle from the axis, rotated about it through a full
+  // turn: with the floor at the maximum the energy only falls as the arm
+  // leaves the axis (d/dα V ≤ 0); without a floor it rises at some angles.
+  int falls_floor = 0, falls_fade = 0, n = 0;
+  for (int k = 0; k < 16; ++k) {
+    const double phi = 2 * kPi * k / 16;
+    auto at = [&](double a, double fraction) {
+      const Vec3 dir(std::cos(a), std::sin(a) * std::cos(phi), std::sin(a) * std::sin(phi));
+      WrappingParams pp = params(kPi / 2);
+      pp.degenerate_floor_fraction = fraction;
+      return wrapping(stencil(x0, x1, x0 + 0.6e-3 * dir, x1 - arm), pp, Need::Value).value;
+    };
+    const double a = 0.05;  // inside the ramp: q ≈ sin²(0.05)·sin²∠(E, c) < 1e-2
+    ++n;
+    if (at(a * 1.01, 1.0) < at(a, 1.0)) ++falls_floor;
+    if (at(a * 1.01, 0.0) < at(a, 0.0)) ++falls_fade;
+  }
+  std::printf("[measured] leaving the axis lowers the energy at %d of %d arm directions with the floor at the "
+              "maximum, %d without a floor\n", falls_floor, n, falls_fade);
+  EXPECT_EQ(falls_floor, n);
+  EXPECT_EQ(falls_fade, 0);
 }
 
 TEST(Wrapping, VeryShortAxis) {
