@@ -10,14 +10,20 @@
 // RMS of the difference at the reference's abscissae per branch and leg
 // (reports/study.hpp, curve_difference), relative to the reference's max |y|.
 //
+// A "reference spread" row per protocol, three times the base's load steps
+// at the reference's tolerance (hang: half the reference's time step),
+// measures how finely the curve is determined at all: where it differs from the reference by more than 2 %, that
+// difference is the bound a setting must meet to be recommended.
+//
 // Hang (dynamic, gravity, top course pinned): time step with converged
-// Newton against the paper's one linearised step, compared with a 0.25 ms
-// converged reference: RMS over nodes of the position difference at the
+// Newton against the paper's one linearised step, compared with a 0.125 ms
+// converged reference (quick: 0.5 ms): RMS over nodes of the position difference at the
 // final time, relative to the swatch's size (the larger side of its initial
 // bounding box).
 //
 // The recommended default of a protocol is the cheapest setting whose error
-// is within kRecommendError of its reference.
+// is within kRecommendError of its reference, or within the reference
+// spread where that is larger.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -39,6 +45,9 @@ namespace knitcal {
 namespace {
 
 constexpr double kRecommendError = 0.02;  // 2 % of the reference's max |y| (hang: of the swatch size)
+// The knob of the row that measures a protocol's reference spread (a second
+// fine discretisation compared with the reference); never recommended.
+constexpr const char* kSpreadKnob = "reference spread";
 
 struct Setting {
   std::string knob;   // "load_steps", "tolerance", "anchor_iterations", "size", "dt", "reference"
@@ -144,6 +153,14 @@ std::vector<ProtocolPlan> make_plans(bool quick) {
     p.settings.push_back({"reference", std::to_string(n) + "x" + std::to_string(n), fine, n, 0, true});
     if (!quick)
       p.settings.push_back({"reference", std::to_string(n + 1) + "x" + std::to_string(n + 1), fine, n + 1, 1, true});
+    // A second fine discretisation (three times the base's load steps): its
+    // difference from the reference is how finely the protocol's curve is
+    // determined at all. On a path that converges under refinement it is
+    // small; here friction (anchors projected per load step) and snapping
+    // between neighbouring equilibria make it large, and no setting can be
+    // told apart from the reference by less than it.
+    p.settings.push_back({kSpreadKnob, "ls" + std::to_string(3 * ls) + " tol1e-7",
+                          {"load_steps=" + std::to_string(3 * ls), "tolerance=1e-7"}, n, 0, false});
     p.settings.push_back({"base", "ls" + std::to_string(ls) + " tol1e-6 anchors1", {}, n, 0, false});
     std::vector<int> fewer = quick ? std::vector<int>{ls / 2} : std::vector<int>{ls / 4, ls / 2};
     for (int l : fewer)
@@ -163,16 +180,20 @@ std::vector<ProtocolPlan> make_plans(bool quick) {
   // Hang: sets are dt (ms), single_step, tolerance.
   ProtocolPlan h{"hang", {}, {}, 6};
   const int hn = quick ? 4 : 5;
-  h.settings.push_back({"reference", "dt0.25ms Newton tol1e-8", {"dt=0.25", "single_step=0", "tolerance=1e-8"}, hn, 0, true});
+  h.settings.push_back({"reference", "dt0.125ms Newton tol1e-8", {"dt=0.125", "single_step=0", "tolerance=1e-8"}, hn, 0, true});
   if (quick) h.settings[0].sets[0] = "dt=0.5";
   if (quick) h.settings[0].value = "dt0.5ms Newton tol1e-8";
-  const std::vector<double> dts = quick ? std::vector<double>{2} : std::vector<double>{4, 2, 1, 0.5};
+  // Its spread: half the reference's step.
+  const double h_spread = quick ? 0.25 : 0.0625;
+  h.settings.push_back({kSpreadKnob, (quick ? "dt0.25ms" : "dt0.0625ms") + std::string(" Newton tol1e-8"),
+                        {"dt=" + std::to_string(h_spread), "single_step=0", "tolerance=1e-8"}, hn, 0, false});
+  const std::vector<double> dts = quick ? std::vector<double>{2} : std::vector<double>{4, 2, 1, 0.5, 0.25};
   for (double dt : dts) {
     char v[32];
     std::snprintf(v, sizeof v, "%gms", dt);
     h.settings.push_back({"dt Newton", v, {"dt=" + std::to_string(dt), "single_step=0", "tolerance=1e-6"}, hn, 0, false});
   }
-  for (double dt : quick ? std::vector<double>{1} : std::vector<double>{2, 1, 0.5}) {
+  for (double dt : quick ? std::vector<double>{1} : std::vector<double>{2, 1, 0.5, 0.25}) {
     char v[32];
     std::snprintf(v, sizeof v, "%gms", dt);
     h.settings.push_back({"dt single-step", v, {"dt=" + std::to_string(dt), "single_step=1", "tolerance=1e-6"}, hn, 0, false});
@@ -208,8 +229,13 @@ void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vecto
   std::vector<std::pair<double, double>> te;
   // Errors of exactly 0 (a knob that changed nothing) are shown at a floor
   // of 1e-6 so that they stay on the log axis.
+  double spread = NAN;  // drawn as a line: the floor under which settings cannot be told apart
+  for (const Row& r : rows)
+    if (r.setting.knob == kSpreadKnob && r.complete && r.error_rms > 0) spread = r.error_rms;
   for (const Row& r : rows) {
-    if (r.setting.is_reference || !std::isfinite(r.error_rms) || !std::isfinite(r.wall_s)) continue;
+    if (r.setting.is_reference || r.setting.knob == kSpreadKnob || !std::isfinite(r.error_rms) ||
+        !std::isfinite(r.wall_s))
+      continue;
     const double e = std::max(r.error_rms, 1e-6), t = std::max(r.wall_s, 1e-3);
     pts << t << " " << e << " \"" << label(r.setting) << "\"\n";
     tmin = std::min(tmin, t);
@@ -239,12 +265,17 @@ void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vecto
     << "set logscale xy\n"
     << "set xlabel 'wall time, s'\nset ylabel " << gp_quote("RMS error / reference") << "\n"
     << "set xrange [" << tmin / 1.6 << ":" << tmax * 1.6 << "]\n"
-    << "set yrange [" << std::min(emin, kRecommendError) / 3 << ":" << std::max(emax, kRecommendError) * 3 << "]\n"
+    << "set yrange [" << std::min({emin, kRecommendError, std::isfinite(spread) ? spread : 1.0}) / 3 << ":"
+    << std::max({emax, kRecommendError, std::isfinite(spread) ? spread : 0.0}) * 3 << "]\n"
     << "set grid\nset key top right\n"
     << "plot " << d_front << " using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'Pareto front', "
     << d_pts << " using 1:2 with points pt 7 ps 1.4 lc rgb '#d62728' title 'settings', "
     << d_pts << " using 1:2:3 with labels offset char 1,0.6 left font ',9' notitle, "
-    << kRecommendError << " with lines dt 2 lc rgb '#555555' title '" << 100 * kRecommendError << " %'\n";
+    << kRecommendError << " with lines dt 2 lc rgb '#555555' title '" << 100 * kRecommendError << " %'";
+  if (std::isfinite(spread))
+    s << ", " << spread << " with lines dt 4 lw 2 lc rgb '#2ca02c' title "
+      << gp_quote("reference spread " + study_number(100 * spread, "%.2g") + " %");
+  s << "\n";
   fig.run();
 }
 
@@ -332,19 +363,49 @@ StudyResult run_accuracy_study(const StudyOptions& options) {
     // Recommendation: the cheapest non-reference setting within the error
     // bound, among those compared with the base-swatch reference (size rows
     // get their own line).
+    // The bound is 2 %, or the protocol's reference spread where that is
+    // larger: a setting closer to the reference than a second fine
+    // discretisation is as good as the reference can tell (the size rows,
+    // against a bigger swatch's reference, get the same bound).
+    double spread = NAN;
+    for (const Row& r : prow)
+      if (r.setting.knob == kSpreadKnob && r.complete) spread = r.error_rms;
+    const double bound = std::isfinite(spread) ? std::max(kRecommendError, spread) : kRecommendError;
+    // The reference itself is a candidate too, its error being the spread
+    // (its distance from the other fine discretisation): where no cheaper
+    // setting comes within the bound, the reference's settings are the
+    // recommendation.
     for (int ref : {0, 1}) {
       const Row* best = nullptr;
-      for (const Row& r : prow)
-        if (!r.setting.is_reference && r.setting.reference == ref && r.complete && std::isfinite(r.error_rms) &&
-            r.error_rms <= kRecommendError && (!best || r.wall_s < best->wall_s))
+      double best_error = NAN;
+      for (const Row& r : prow) {
+        if (r.setting.knob == kSpreadKnob || r.setting.reference != ref || !r.complete) continue;
+        const double e = r.setting.is_reference ? (ref == 0 ? spread : NAN) : r.error_rms;
+        if (std::isfinite(e) && e <= bound && (!best || r.wall_s < best->wall_s)) {
           best = &r;
+          best_error = e;
+        }
+      }
       bool any = false;
       for (const Row& r : prow) any = any || (!r.setting.is_reference && r.setting.reference == ref);
       if (!any) continue;
       const std::string key = p.protocol + (ref == 1 ? " (swatch size)" : "");
-      recommended[key] = best ? label(best->setting) + " (error " + study_number(100 * best->error_rms, "%.2g") +
-                                    " %, " + study_number(best->wall_s, "%.2f") + " s)"
-                              : "none within " + study_number(100 * kRecommendError, "%g") + " %";
+      const std::string why =
+          bound > kRecommendError
+              ? "the reference spread, " + study_number(100 * bound, "%.2g") +
+                    " %: the curve is not determined more finely than that"
+              : study_number(100 * kRecommendError, "%g") + " %";
+      // A recommended reference is named by its settings, which is what a
+      // user would set.
+      std::string name = best ? label(best->setting) : "";
+      if (best && best->setting.is_reference) {
+        name += " (";
+        for (size_t k = 0; k < best->setting.sets.size(); ++k) name += (k ? ", " : "") + best->setting.sets[k];
+        name += ")";
+      }
+      recommended[key] = best ? name + ": error " + study_number(100 * best_error, "%.2g") +
+                                    " %, " + study_number(best->wall_s, "%.2f") + " s (bound " + why + ")"
+                              : "none within " + why;
     }
     pareto_plot(out, p.protocol, prow,
                 p.protocol == "hang" ? "RMS node position error at the final time / swatch size"
@@ -385,7 +446,10 @@ StudyResult run_accuracy_study(const StudyOptions& options) {
       << ", \"paired_samples\": " << r.paired << ", \"note\": " << json_string(r.note) << "}";
     result.json_rows.push_back(j.str());
   }
-  md << "\n## Recommended defaults (cheapest setting within " << 100 * kRecommendError << " % RMS)\n\n";
+  md << "\n## Recommended defaults\n\nThe cheapest setting within " << 100 * kRecommendError
+     << " % RMS of its reference, or within the protocol's reference spread (the row `" << kSpreadKnob
+     << "`: three times the base's load steps against the reference's two; hang: half the reference's time "
+        "step) where that is larger. The reference is a candidate too, with the spread as its error.\n\n";
   for (const auto& [k, v] : recommended) md << "- " << k << ": " << v << "\n";
   md << "\nPlots: ";
   for (const ProtocolPlan& p : plans) md << "accuracy_" << p.protocol << ".png ";

@@ -133,6 +133,20 @@ TEST(Study, AccuracyQuick) {
   }
   expect_finite(dir / "accuracy.csv", {"wall_s", "error_rms"});
   EXPECT_NE(r.markdown.find("Recommended defaults"), std::string::npos);
+  // Every protocol has its reference-spread row (a second fine
+  // discretisation against the reference) with a finite error, and a
+  // recommendation line.
+  for (const char* p : {"tensile", "shear", "bend", "hang"}) {
+    int spread = 0;
+    for (const std::string& row : r.json_rows)
+      if (row.find(std::string("\"protocol\": \"") + p + "\"") != std::string::npos &&
+          row.find("\"knob\": \"reference spread\"") != std::string::npos) {
+        ++spread;
+        EXPECT_EQ(row.find("\"error_rms\": null"), std::string::npos) << row;
+      }
+    EXPECT_EQ(spread, 1) << p;
+    EXPECT_NE(r.markdown.find(std::string("- ") + p + ": "), std::string::npos) << p;
+  }
   // Only the final files: no temporaries left behind.
   for (const auto& e : fs::directory_iterator(dir))
     EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
