@@ -64,8 +64,11 @@ void register_fit(CLI::App& app) {
         std::printf("%s after %d iterations, %d simulations, %.1f s: %s\n", r.converged ? "converged" : "NOT converged",
                     r.history.empty() ? 0 : r.history.back().iteration, r.simulations, r.wall_s, r.message.c_str());
         for (size_t j = 0; j < r.names.size(); ++j)
-          std::printf("  %-6s %.6g ± %.3g  (start %.4g)%s\n", r.names[j].c_str(), r.value[j], r.std[j], r.start[j],
-                      r.determined[j] ? "" : "  NOT DETERMINED by these targets");
+          std::printf("  %-6s %.6g ± %.3g  (start %.4g)%s%s\n", r.names[j].c_str(), r.value[j], r.std[j], r.start[j],
+                      r.determined[j] ? "" : "  NOT DETERMINED by these targets",
+                      j < r.roughness.size() && r.roughness[j] > kRoughJacobian
+                          ? "  (std unreliable: the curves jump within the difference step)"
+                          : "");
         for (const auto& t : r.targets)
           std::printf("  target %s: RMS %.4g (%s), relative %.2f %%%s\n", t.name.c_str(), t.rms, t.y_name.c_str(),
                       100 * t.relative_rms, t.complete ? "" : " (simulation did not cover the whole target)");

@@ -247,6 +247,11 @@ class Evaluator {
     Eigen::VectorXd r;
     Eigen::MatrixXd J;  // m × p, empty until asked
     std::vector<int> complete;
+    // Per column of a central-difference J: max |forward − backward
+    // difference| / max |central difference| (NaN: analytic, one-sided at
+    // a bound, or a zero column). A smooth curve gives O(step); a curve
+    // that jumps between equilibria within the step gives O(1).
+    std::vector<double> roughness;
   };
 
   std::shared_ptr<const Entry> evaluate(const std::vector<double>& theta, bool jacobian) {
@@ -326,6 +331,21 @@ class Evaluator {
           fill(first + 2 * j + 1, t, b);
         }
         e->J.col(j) = (a - b) / (hi[j] - lo[j]);
+      }
+      // Roughness needs the centre's residuals, which a Jacobian-only call
+      // has from the cache, and both sides (not one-sided at a bound).
+      e->roughness.assign(p, std::numeric_limits<double>::quiet_NaN());
+      for (int j = 0; j < p; ++j) {
+        const double hp = hi[j] - theta[j], hm = theta[j] - lo[j];
+        if (!(hp > 0 && hm > 0) || std::abs(hp - hm) > 1e-12 * std::max(hp, hm) || e->r.size() != m_) continue;
+        Eigen::VectorXd a = e->r, b = e->r;
+        for (int t = 0; t < T; ++t) {
+          if (job_of[(first + 2 * j) * T + t] < 0) continue;
+          fill(first + 2 * j, t, a);
+          fill(first + 2 * j + 1, t, b);
+        }
+        const double central = e->J.col(j).cwiseAbs().maxCoeff();
+        if (central > 0) e->roughness[j] = ((a - e->r) / hp - (e->r - b) / hm).cwiseAbs().maxCoeff() / central;
       }
     }
     if (need_r) cache_.push_front(e);  // (a cached entry is at the front already)
@@ -723,6 +743,14 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
     res.std.push_back(sd);
   }
   res.determined = determined;
+  res.roughness = e->roughness.size() == static_cast<size_t>(p)
+                      ? e->roughness
+                      : std::vector<double>(p, std::numeric_limits<double>::quiet_NaN());
+  for (int j = 0; j < p; ++j)
+    if (run.log && std::isfinite(res.roughness[j]) && res.roughness[j] > kRoughJacobian)
+      run.log("fit: warning: " + res.names[j] + "'s one-sided differences at the best point differ by " +
+              std::to_string(static_cast<int>(std::lround(100 * res.roughness[j]))) +
+              " % of its derivative: the simulated curves jump within the step, so its std is not reliable");
   res.correlation.assign(p, std::vector<double>(p, std::numeric_limits<double>::quiet_NaN()));
   for (int a = 0; a < p; ++a)
     for (int b = 0; b < p; ++b)

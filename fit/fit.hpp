@@ -136,6 +136,11 @@ struct FitResult {
   std::vector<std::string> names;
   std::vector<double> value, std, start, lower, upper;  // natural units; std NaN when undetermined
   std::vector<int> determined;
+  // Central-difference Jacobian at the best point: max |forward − backward
+  // difference| / max |central| per parameter (NaN where not measured:
+  // analytic Jacobian, a bound, a zero column). Above kRoughJacobian the
+  // curves jump within the step and the std is not reliable.
+  std::vector<double> roughness;
   std::vector<std::vector<double>> correlation;          // p × p (NaN rows for undetermined)
   std::vector<FitIteration> history;
   std::vector<TargetFit> targets;
@@ -147,6 +152,8 @@ struct FitResult {
   double residual_sigma = 0;   // √(2 cost / (m − p)): the residual scale the covariance uses
   bool resumed = false;
 };
+
+constexpr double kRoughJacobian = 0.5;
 
 struct FitRunOptions {
   std::string checkpoint;      // written after every iteration when not empty

@@ -2,6 +2,7 @@
 #include "protocols/json.hpp"
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 #include "fit/fit.hpp"
@@ -61,6 +62,7 @@ void write_fit_result(const std::string& path, const FitProblem& pb, const FitRe
   f.write("/fit/upper", r.upper, {p});
   std::vector<std::int32_t> det(r.determined.begin(), r.determined.end());
   f.write("/fit/determined", det, {p});
+  if (r.roughness.size() == r.value.size()) f.write("/fit/jacobian_roughness", r.roughness, {p});
   std::vector<double> corr;
   for (const auto& row : r.correlation) corr.insert(corr.end(), row.begin(), row.end());
   f.write("/fit/correlation", corr, {p, p});
@@ -118,7 +120,8 @@ std::string fit_json(const FitResult& r) {
   for (size_t j = 0; j < r.names.size(); ++j)
     o << (j ? ", " : "") << json_string(r.names[j]) << ": {\"value\": " << json_number(r.value[j])
       << ", \"std\": " << json_number(r.std[j]) << ", \"start\": " << json_number(r.start[j])
-      << ", \"determined\": " << (r.determined[j] ? "true" : "false") << "}";
+      << ", \"determined\": " << (r.determined[j] ? "true" : "false") << ", \"jacobian_roughness\": "
+      << json_number(j < r.roughness.size() ? r.roughness[j] : std::numeric_limits<double>::quiet_NaN()) << "}";
   o << "}, \"targets\": {";
   for (size_t t = 0; t < r.targets.size(); ++t)
     o << (t ? ", " : "") << json_string(r.targets[t].name) << ": {\"rms\": " << json_number(r.targets[t].rms)

@@ -107,9 +107,11 @@ TEST(FitRecovery, AnalyticJacobianRecoversBendingAndWrappingWithin5Percent) {
 // Stiffness-proportional damping from dynamic targets
 // (data/fits/recovery_damping.toml): quasi-static wale and course pulls
 // plus the wale pull at 1 and 10 strain/s, start 3× off in k_b, k_w and β.
-// The stds are printed but their coverage is not asserted: measured, k_b's
-// and β's errors are within 1σ and 2.2σ, k_w's (+1.1 %) is 57 of its σ
-// (0.019 %), a covariance that believes the rough objective's local slope.
+// Each std covers its error (3σ) or the fit flags it as unreliable: measured,
+// k_b's and β's errors are within 1σ and 2.2σ, k_w's (+1.1 %) is 57 of its σ
+// (0.019 %), and its Jacobian column is rough (the wale curves jump within
+// the difference step: forward and backward differences disagree by more
+// than the derivative), which the fit reports.
 TEST(FitRecovery, DampingFromTwoRates) {
   const FitProblem pb = load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery_damping.toml");
   const FitResult r = run_fit(pb);
@@ -122,9 +124,11 @@ TEST(FitRecovery, DampingFromTwoRates) {
                 "|error|/std %.2f\n",
                 r.names[j].c_str(), r.value[j], truth[j], r.start[j], 100 * err / truth[j], r.std[j],
                 100 * r.std[j] / truth[j], std::abs(err) / r.std[j]);
+    std::printf("[measured] damping: %s: Jacobian roughness %.3g\n", r.names[j].c_str(), r.roughness[j]);
     EXPECT_LT(std::abs(err) / truth[j], limit[j]) << r.names[j];
     EXPECT_TRUE(r.determined[j]) << r.names[j];
     EXPECT_TRUE(std::isfinite(r.std[j]) && r.std[j] > 0) << r.names[j];
+    EXPECT_TRUE(std::abs(err) < 3 * r.std[j] || r.roughness[j] > kRoughJacobian) << r.names[j];
   }
   for (const auto& t : r.targets) {
     std::printf("[measured] damping: target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(),
