@@ -106,7 +106,16 @@ void register_bench(CLI::App& app) {
           opt.newton.linear.kind = parse_linear_solver(*solver, "--linear-solver", "linear_solver");
           Simulator sim(model, opt);
           sim.layout_changed();
-          for (int i = 0; i < *warmup; ++i) sim.step();
+          // Progress on stderr after every step (a step of the sweater size
+          // takes a minute): the time left assumes the remaining steps of
+          // this size and scheme cost what the last one did.
+          const int total = *warmup + *timed;
+          auto progress = [&](int done, double last_s) {
+            std::fprintf(stderr, "bench step: %d loops, %s: step %d/%d (%s), last %.1f s, about %.0f s left\n",
+                         spec.courses * spec.wales, scheme.c_str(), done, total,
+                         done <= *warmup ? "warm-up" : "timed", last_s, last_s * (total - done));
+          };
+          for (int i = 0; i < *warmup; ++i) progress(i + 1, sim.step().wall_s);
           std::vector<double> wall, assembly, solve, newton;
           for (int i = 0; i < *timed; ++i) {
             const StepStats st = sim.step();
@@ -114,6 +123,7 @@ void register_bench(CLI::App& app) {
             assembly.push_back(st.assembly_s);
             solve.push_back(st.solve_s);
             newton.push_back(st.newton_iterations);
+            progress(*warmup + i + 1, st.wall_s);
           }
           const int dofs = model.layout.num_free();
           const double us = 1e6 * median(wall) / dofs;

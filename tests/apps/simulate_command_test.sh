@@ -30,8 +30,9 @@ check "hang without inertia" "[ $rc -ne 0 ] && grep -q inertia '$tmp/err' && [ !
 "$KNITCAL" simulate --scene relax --linear-solver lu 2>"$tmp/err"; rc=$?
 check "unknown linear solver" "[ $rc -ne 0 ] && grep -q lu '$tmp/err'"
 
-"$KNITCAL" bench step --loops 16 --warmup 1 --steps 2 --json >"$tmp/b.json"; rc=$?
+"$KNITCAL" bench step --loops 16 --warmup 1 --steps 2 --json >"$tmp/b.json" 2>"$tmp/b.err"; rc=$?
 check "bench step json" "[ $rc -eq 0 ] && [ \$(wc -l <'$tmp/b.json') -eq 2 ] && grep -q us_per_dof_step '$tmp/b.json' && grep -q peak_rss_mb '$tmp/b.json'"
+check "bench step progress" "grep -q 'step 3/3 (timed).*left' '$tmp/b.err' && grep -q 'step 1/3 (warm-up)' '$tmp/b.err'"
 "$KNITCAL" bench step --loops ten 2>"$tmp/err"; rc=$?
 check "bench bad loops" "[ $rc -ne 0 ] && grep -q ten '$tmp/err'"
 exit $fail
