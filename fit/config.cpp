@@ -239,6 +239,9 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
     if (!given.count("max_force_N_per_m")) {
       o.max_force_N_per_m = headroom ? *headroom * mx : 1e9;
       o.kes.max_force_N_per_m = o.max_force_N_per_m;
+      // On the fixed strain grid a cycle turns at max_strain (an unloading
+      // target needs the unloading branch).
+      if (!headroom && !given.count("turn_at_max_strain")) o.turn_at_max_strain = true;
     }
   }
   if (o.kind == ProtocolKind::Shear && !given.count("shear_angle_deg")) o.shear_angle_deg = std::abs(xmax);

@@ -117,6 +117,7 @@ const std::vector<Key>& keys() {
       KNITCAL_DOUBLE("max_force_N_per_m", max_force_N_per_m),
       KNITCAL_DOUBLE("max_strain", max_strain),
       KNITCAL_BOOL("unload", unload),
+      KNITCAL_BOOL("turn_at_max_strain", turn_at_max_strain),
       KNITCAL_DOUBLE("shear_angle_deg", shear_angle_deg),
       KNITCAL_DOUBLE("pretension_N_per_m", pretension_N_per_m),
       KNITCAL_DOUBLE("max_curvature_per_m", max_curvature_per_m),

@@ -508,8 +508,15 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
   r.curve.x_name = "strain";
   r.curve.y_name = "force_N_per_m";
   add_frame(r, rig, "start", 0.0);
-  const bool reached = load_to_force(rig, d, rig.options.max_force_N_per_m, rig.options.max_strain, r,
-                                     progress, true);
+  bool reached = load_to_force(rig, d, rig.options.max_force_N_per_m, rig.options.max_strain, r,
+                               progress, true);
+  // A strain-controlled cycle turns at max_strain: reaching it is the
+  // cycle's turning point, not an incomplete run.
+  if (!reached && rig.options.turn_at_max_strain && d.p() >= rig.options.max_strain * (1 - 1e-12)) {
+    reached = true;
+    r.complete = true;
+    r.stop_reason.clear();
+  }
   add_frame(r, rig, "extreme", d.p());
   if (!reached || !rig.options.unload) return;
   // Unload through the loading strains in reverse, back to zero extension.

@@ -42,6 +42,10 @@ struct ProtocolOptions {
   double max_force_N_per_m = 49.0;            // max_force_N_per_m (KES sensitive F_m)
   double max_strain = 1.0;                    // max_strain: stop loading here if F_m is not reached
   bool unload = true;                         // unload: return to zero extension after loading
+  // turn_at_max_strain: a strain-controlled cycle — reaching max_strain
+  // before F_m turns the cycle there (complete) instead of stopping it
+  // incomplete. The fitter sets it for cycle targets on a fixed strain grid.
+  bool turn_at_max_strain = false;
   // Shear.
   double shear_angle_deg = 8.0;               // shear_angle_deg
   double pretension_N_per_m = 9.8;            // pretension_N_per_m (W, normal to the shear)

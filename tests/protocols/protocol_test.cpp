@@ -188,6 +188,25 @@ TEST(ProtocolErrors, UnreachableForceKeepsThePartialCurve) {
   EXPECT_NEAR(r.curve.x.back(), 0.1, 1e-12);
 }
 
+// turn_at_max_strain: the same unreachable force, but the cycle turns at
+// max_strain and unloads through the loading strains, complete.
+TEST(Tensile, StrainControlledCycleTurnsAtMaxStrain) {
+  const ProtocolResult r = run("garter", 4, 4,
+                               {"protocol=tensile", "max_force_N_per_m=1e6", "max_strain=0.1", "load_steps=4",
+                                "turn_at_max_strain=true"},
+                               "-friction");
+  EXPECT_TRUE(r.complete) << r.stop_reason;
+  int load = 0, unload = 0;
+  double top = 0;
+  for (size_t i = 0; i < r.curve.size(); ++i) {
+    (r.curve.branch[i] == Branch::Load ? load : unload)++;
+    top = std::max(top, r.curve.x[i]);
+  }
+  EXPECT_NEAR(top, 0.1, 1e-12);
+  EXPECT_EQ(unload, load - 1);  // every loading strain but the turn, back to zero
+  EXPECT_NEAR(r.curve.x.back(), 0.0, 1e-12);
+}
+
 TEST(ProtocolErrors, BadOptionsNameTheKey) {
   ProtocolOptions o;
   auto message = [&](const std::string& set) {
