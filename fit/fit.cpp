@@ -323,27 +323,23 @@ class Evaluator {
     }
     if (need_J) {
       e->J.setZero(m_, p);
+      // One pass per column fills both sides and gives J and the roughness.
+      // Both sides start from the centre's residuals (a Jacobian-only call
+      // has them from the cache), so the rows of targets the parameter does
+      // not enter cancel exactly; roughness needs both sides equal (not
+      // one-sided at a bound).
+      e->roughness.assign(p, std::numeric_limits<double>::quiet_NaN());
+      const bool have_r = e->r.size() == m_;
       for (int j = 0; j < p; ++j) {
-        Eigen::VectorXd a = Eigen::VectorXd::Zero(m_), b = Eigen::VectorXd::Zero(m_);
+        Eigen::VectorXd a = have_r ? e->r : Eigen::VectorXd::Zero(m_), b = a;
         for (int t = 0; t < T; ++t) {
           if (job_of[(first + 2 * j) * T + t] < 0) continue;
           fill(first + 2 * j, t, a);
           fill(first + 2 * j + 1, t, b);
         }
         e->J.col(j) = (a - b) / (hi[j] - lo[j]);
-      }
-      // Roughness needs the centre's residuals, which a Jacobian-only call
-      // has from the cache, and both sides (not one-sided at a bound).
-      e->roughness.assign(p, std::numeric_limits<double>::quiet_NaN());
-      for (int j = 0; j < p; ++j) {
         const double hp = hi[j] - theta[j], hm = theta[j] - lo[j];
-        if (!(hp > 0 && hm > 0) || std::abs(hp - hm) > 1e-12 * std::max(hp, hm) || e->r.size() != m_) continue;
-        Eigen::VectorXd a = e->r, b = e->r;
-        for (int t = 0; t < T; ++t) {
-          if (job_of[(first + 2 * j) * T + t] < 0) continue;
-          fill(first + 2 * j, t, a);
-          fill(first + 2 * j + 1, t, b);
-        }
+        if (!have_r || !(hp > 0 && hm > 0) || std::abs(hp - hm) > 1e-12 * std::max(hp, hm)) continue;
         const double central = e->J.col(j).cwiseAbs().maxCoeff();
         if (central > 0) e->roughness[j] = ((a - e->r) / hp - (e->r - b) / hm).cwiseAbs().maxCoeff() / central;
       }
