@@ -138,6 +138,7 @@ const std::vector<Key>& keys() {
           },
           [](const ProtocolOptions& o) { return toml_util::toml_string(o.projection); }},
       KNITCAL_DOUBLE("exact_below", exact_below),
+      KNITCAL_INT("max_expansions", max_expansions),
       Key{"rate",
           [](ProtocolOptions& o, const std::string& t, const std::string& src) {
             const std::string u = unquote(t);
@@ -218,6 +219,8 @@ std::string ProtocolOptions::validate() const {
   if (max_halvings < 0 || max_halvings > 30)
     return "max_halvings: must be in [0, 30] (got " + std::to_string(max_halvings) + ")";
   if (max_newton < 1) return "max_newton: must be ≥ 1 (got " + std::to_string(max_newton) + ")";
+  if (max_expansions < 0 || max_expansions > 30)
+    return "max_expansions: must be in [0, 30] (got " + std::to_string(max_expansions) + ")";
   if (!(mount_tolerance_N_per_m >= 0))
     return "mount_tolerance_N_per_m: must be ≥ 0 (0: automatic) (got " + format_double(mount_tolerance_N_per_m) + ")";
   if (anchor_iterations < 1) return "anchor_iterations: must be ≥ 1 (got " + std::to_string(anchor_iterations) + ")";

@@ -322,6 +322,7 @@ std::unique_ptr<Rig> make_rig(const SwatchSpec& spec, const Material& material, 
   so.newton.force_scale = characteristic_force(rig->model);
   so.newton.projection = parse_projection(options.projection, "protocol", "projection");
   so.newton.exact_below = options.exact_below;
+  so.static_expansions = options.max_expansions;
   so.static_max_iterations = 2000;  // the mount solve travels far from the layout
   rig->sim = std::make_unique<Simulator>(rig->model, so);
   rig->sim->layout_changed();

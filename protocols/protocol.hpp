@@ -65,6 +65,7 @@ struct ProtocolOptions {
   double mount_tolerance_N_per_m = 0;         // mount_tolerance_N_per_m: zero-force mount within this (0: max(1e-3, 2e-3 F_m))
   std::string projection = "adaptive";        // projection: PSD projection of term Hessians (adaptive, always, never, shifted)
   double exact_below = 1e-2;                  // exact_below: adaptive projection switches to the exact Hessian here
+  int max_expansions = 4;                     // max_expansions: static line search doubles an accepted full step up to this often
   std::optional<double> rate;                 // rate (1/s strain, deg/s, 1/m/s): dynamic when set
   double time_step_s = 1e-3;                  // dt (dynamic)
   // Swatch preparation.

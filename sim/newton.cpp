@@ -33,6 +33,7 @@ std::string NewtonOptions::validate() const {
   else if (!(force_scale > 0) || !std::isfinite(force_scale))
     o << "force_scale: must be positive and finite (got " << force_scale << ")";
   else if (max_backtracks < 1) o << "max_backtracks: must be ≥ 1 (got " << max_backtracks << ")";
+  else if (max_expansions < 0) o << "max_expansions: must be ≥ 0 (got " << max_expansions << ")";
   else return linear.validate();
   return o.str();
 }
@@ -40,7 +41,7 @@ std::string NewtonOptions::validate() const {
 NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const NewtonOptions& opt,
                              LinearSolver& solver) {
   NewtonResult r;
-  Eigen::VectorXd g, dq, trial;
+  Eigen::VectorXd g, dq, trial, expanded;
   const Eigen::SparseMatrix<double>* H = nullptr;
   Eigen::SparseMatrix<double> regularised;
 
@@ -167,6 +168,17 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
       alpha *= 0.5;
       ++r.line_search_steps;
     }
+    if (accepted && alpha == 1.0 && !opt.single_step) {
+      for (int e = 0; e < opt.max_expansions; ++e) {
+        expanded = q + (2 * alpha) * dq;
+        const double phi_expanded = objective.eval(expanded, Need::Value, nullptr, nullptr);
+        if (!(std::isfinite(phi_expanded) && phi_expanded < phi_trial)) break;
+        alpha *= 2;
+        phi_trial = phi_expanded;
+        trial.swap(expanded);
+        ++r.expansions;
+      }
+    }
     r.assembly_s += seconds_since(t0);
     if (!accepted) {
       r.message = "line search failed to decrease the objective";
@@ -174,7 +186,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     }
     if (opt.projection == Projection::Shifted) {
       // Trust the quadratic model more after a full step, less after a cut.
-      if (alpha == 1.0) lm = lm < 1e-9 ? 0.0 : lm * 0.1;
+      if (alpha >= 1.0) lm = lm < 1e-9 ? 0.0 : lm * 0.1;
       else if (alpha < 0.25) lm = std::max(lm * 10, 1e-6);
     }
     if (opt.verbose)

@@ -101,6 +101,8 @@ std::string SimulatorOptions::validate() const {
   else if (anchor_iterations < 1) o << "anchor_iterations: must be ≥ 1 (got " << anchor_iterations << ")";
   else if (static_max_iterations < 1)
     o << "static_max_iterations: must be ≥ 1 (got " << static_max_iterations << ")";
+  else if (static_expansions < 0)
+    o << "static_expansions: must be ≥ 0 (got " << static_expansions << ")";
   else return newton.validate();
   return o.str();
 }
@@ -286,6 +288,7 @@ StepStats Simulator::solve_static() {
       model_.friction ? normal_compression(model_, config) : std::vector<double>();
   NewtonOptions nopt = options_.newton;
   nopt.max_iterations = options_.static_max_iterations;
+  nopt.max_expansions = options_.static_expansions;
   nopt.single_step = false;
   for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
     StaticObjective phi(assembler_, layout, config, true);

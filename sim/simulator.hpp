@@ -31,6 +31,9 @@ struct SimulatorOptions {
   // Newton iteration limit of a static solve: a load step from an unrelaxed
   // layout travels far (measured: 140–320 iterations on 4×4 to 5×5 swatches).
   int static_max_iterations = 2000;
+  // Line-search expansions of a static solve (NewtonOptions::max_expansions;
+  // time steps keep newton.max_expansions, 0 by default).
+  int static_expansions = 4;
   int anchor_iterations = 1; // friction projections per step (>1: iterate to consistency)
   double anchor_tolerance = 1e-9;  // m, stop iterating anchors below this change
   // Project the friction anchors after a static solve (false: the anchors

@@ -1,0 +1,97 @@
+// Newton's line search (sim/newton.hpp) on objectives with known minima:
+// the expansion past an accepted full step, which pays where the Hessian
+// overestimates the curvature (a PSD-projected Hessian on a flat valley),
+// and does nothing where the Newton step is already right.
+#include "sim/newton.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+namespace knitcal {
+namespace {
+
+// Φ(q) = ½ (q − c)ᵀ A (q − c) with A diagonal; the Hessian handed to Newton
+// is `overestimate` × A, as a projected Hessian that is stiffer than the
+// energy along a valley.
+class Quadratic final : public Objective {
+ public:
+  Quadratic(Eigen::VectorXd a, Eigen::VectorXd c, double overestimate)
+      : a_(std::move(a)), c_(std::move(c)), over_(overestimate) {
+    h_.resize(a_.size(), a_.size());
+    for (int i = 0; i < a_.size(); ++i) h_.insert(i, i) = over_ * a_[i];
+    h_.makeCompressed();
+  }
+  double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* gradient,
+              const Eigen::SparseMatrix<double>** hessian) override {
+    ++evaluations;
+    const Eigen::VectorXd d = q - c_;
+    if (need >= Need::Gradient && gradient) *gradient = a_.cwiseProduct(d);
+    if (need >= Need::Hessian && hessian) *hessian = &h_;
+    return 0.5 * d.dot(a_.cwiseProduct(d));
+  }
+  void set_projection(bool) override {}
+  int evaluations = 0;
+
+ private:
+  Eigen::VectorXd a_, c_;
+  double over_;
+  Eigen::SparseMatrix<double> h_;
+};
+
+NewtonResult minimise(Quadratic& f, Eigen::VectorXd& q, int expansions) {
+  NewtonOptions o;
+  o.max_iterations = 500;
+  o.tolerance = 1e-10;
+  o.projection = Projection::Always;
+  o.max_expansions = expansions;
+  LinearSolver solver(o.linear);
+  return newton_minimize(f, q, o, solver);
+}
+
+TEST(Newton, ExpansionCrossesAValleyTheStiffHessianUnderestimates) {
+  const Eigen::VectorXd a = (Eigen::VectorXd(3) << 1.0, 3.0, 10.0).finished();
+  const Eigen::VectorXd c = (Eigen::VectorXd(3) << 0.5, -2.0, 1.0).finished();
+  // Hessian 8× too stiff: each full step covers 1/8 of the way.
+  Quadratic plain(a, c, 8.0), expanded(a, c, 8.0);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(3), q1 = q0;
+  const NewtonResult r0 = minimise(plain, q0, 0);
+  const NewtonResult r1 = minimise(expanded, q1, 4);
+  std::printf("[newton] 8x-stiff Hessian: %d iterations without expansion, %d with (%d doublings); "
+              "|q - c| %.2e / %.2e\n",
+              r0.iterations, r1.iterations, r1.expansions, (q0 - c).norm(), (q1 - c).norm());
+  ASSERT_TRUE(r0.converged) << r0.message;
+  ASSERT_TRUE(r1.converged) << r1.message;
+  EXPECT_LT((q0 - c).norm(), 1e-9);
+  EXPECT_LT((q1 - c).norm(), 1e-9);
+  // Without expansion the error shrinks by 7/8 per step: ≥ 150 iterations
+  // to 1e-10. Doubling three times lands on the minimum at once.
+  EXPECT_GE(r0.iterations, 150);
+  EXPECT_LE(r1.iterations, 2);
+  EXPECT_GE(r1.expansions, 3);
+  EXPECT_EQ(r0.expansions, 0);
+}
+
+TEST(Newton, ExpansionLeavesAnExactNewtonStepAlone) {
+  const Eigen::VectorXd a = (Eigen::VectorXd(2) << 2.0, 5.0).finished();
+  const Eigen::VectorXd c = (Eigen::VectorXd(2) << 1.0, 1.0).finished();
+  Quadratic exact(a, c, 1.0);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(2);
+  const NewtonResult r = minimise(exact, q, 4);
+  std::printf("[newton] exact Hessian: %d iterations, %d doublings, %d evaluations\n", r.iterations,
+              r.expansions, exact.evaluations);
+  ASSERT_TRUE(r.converged) << r.message;
+  EXPECT_EQ(r.iterations, 1);
+  EXPECT_EQ(r.expansions, 0);  // Φ(2 dq) = Φ(0) > Φ(dq): the doubling is refused
+  EXPECT_LT((q - c).norm(), 1e-12);
+}
+
+TEST(Newton, ExpansionCountIsValidated) {
+  NewtonOptions o;
+  o.max_expansions = -1;
+  EXPECT_NE(o.validate().find("max_expansions"), std::string::npos) << o.validate();
+}
+
+}  // namespace
+}  // namespace knitcal
