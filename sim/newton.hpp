@@ -47,8 +47,8 @@ struct NewtonOptions {
   // Line-search expansion: after an accepted full step, keep doubling the
   // step while Φ keeps falling, at most this many times (0: never). On a
   // flat valley, where the projected Hessian overestimates the curvature,
-  // full steps fall short; measured on quasi-static knit load steps it
-  // saves 12–15 % of Newton iterations.
+  // full steps fall short; on quasi-static knit protocols it saves 12–39 %
+  // of Newton iterations (README, "Simulating").
   int max_expansions = 0;
   // The paper's cheap scheme: one linearised step (no line search unless the
   // full step increases Φ), whatever the residual.
