@@ -428,7 +428,7 @@ struct Progress {
 // `max_strain`. Records loading samples in r.curve when `record`. Returns true when the force was
 // reached.
 bool load_to_force(Rig& rig, Driver& d, double target_force, double max_strain,
-                   ProtocolResult& r, const Progress& progress, bool record) {
+                   ProtocolResult& r, const Progress& progress, bool record, bool turn_at_max_strain = false) {
   const int n = rig.options.load_steps;
   // Steps of at most ε_ref / n with ε_ref = max(ε, max_strain / 10) (fine
   // near zero, growing geometrically), and of at most F_target / n in force
@@ -479,6 +479,9 @@ bool load_to_force(Rig& rig, Driver& d, double target_force, double max_strain,
     progress(0.5 * std::max(f / target_force, d.p() / max_strain), "loading");
     if (f >= target_force) return true;
     if (d.p() >= max_strain * (1 - 1e-12)) {
+      // A strain-controlled cycle turns here: its turning point, not an
+      // incomplete run.
+      if (turn_at_max_strain) return true;
       r.complete = false;
       r.stop_reason = "the swatch did not reach the target force " + std::to_string(target_force) +
                       " N/m: the force is " + std::to_string(f) + " N/m at max_strain " +
@@ -509,15 +512,8 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
   r.curve.x_name = "strain";
   r.curve.y_name = "force_N_per_m";
   add_frame(r, rig, "start", 0.0);
-  bool reached = load_to_force(rig, d, rig.options.max_force_N_per_m, rig.options.max_strain, r,
-                               progress, true);
-  // A strain-controlled cycle turns at max_strain: reaching it is the
-  // cycle's turning point, not an incomplete run.
-  if (!reached && rig.options.turn_at_max_strain && d.p() >= rig.options.max_strain * (1 - 1e-12)) {
-    reached = true;
-    r.complete = true;
-    r.stop_reason.clear();
-  }
+  const bool reached = load_to_force(rig, d, rig.options.max_force_N_per_m, rig.options.max_strain, r,
+                                     progress, true, rig.options.turn_at_max_strain);
   add_frame(r, rig, "extreme", d.p());
   if (!reached || !rig.options.unload) return;
   // Unload through the loading strains in reverse, back to zero extension.
