@@ -75,6 +75,15 @@ struct ProtocolPlan {
   double weight;                  // seconds of a base run (estimate)
 };
 
+// A protocol's reference spread: the error of its complete spread row
+// (NaN if it has none).
+double reference_spread(const std::vector<Row>& rows) {
+  double spread = NAN;
+  for (const Row& r : rows)
+    if (r.setting.knob == kSpreadKnob && r.complete) spread = r.error_rms;
+  return spread;
+}
+
 std::string label(const Setting& s) {
   if (s.is_reference) return "reference " + s.value;
   return s.knob + "=" + s.value;
@@ -229,9 +238,10 @@ void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vecto
   std::vector<std::pair<double, double>> te;
   // Errors of exactly 0 (a knob that changed nothing) are shown at a floor
   // of 1e-6 so that they stay on the log axis.
-  double spread = NAN;  // drawn as a line: the floor under which settings cannot be told apart
-  for (const Row& r : rows)
-    if (r.setting.knob == kSpreadKnob && r.complete && r.error_rms > 0) spread = r.error_rms;
+  // Drawn as a line: the floor under which settings cannot be told apart
+  // (a log axis: only a positive spread).
+  double spread = reference_spread(rows);
+  if (!(spread > 0)) spread = NAN;
   for (const Row& r : rows) {
     if (r.setting.is_reference || r.setting.knob == kSpreadKnob || !std::isfinite(r.error_rms) ||
         !std::isfinite(r.wall_s))
@@ -367,9 +377,7 @@ StudyResult run_accuracy_study(const StudyOptions& options) {
     // larger: a setting closer to the reference than a second fine
     // discretisation is as good as the reference can tell (the size rows,
     // against a bigger swatch's reference, get the same bound).
-    double spread = NAN;
-    for (const Row& r : prow)
-      if (r.setting.knob == kSpreadKnob && r.complete) spread = r.error_rms;
+    const double spread = reference_spread(prow);
     const double bound = std::isfinite(spread) ? std::max(kRecommendError, spread) : kRecommendError;
     // The reference itself is a candidate too, its error being the spread
     // (its distance from the other fine discretisation): where no cheaper
