@@ -358,7 +358,7 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     if (!fn->is_table()) throw ConfigError(source, "fit", render(*fn), "must be a table");
     TableReader r(*fn->as_table(), source, "fit");
     r.reject_unknown({"loss", "loss_scale", "max_iterations", "jacobian", "lm_damping", "tolerance", "fd_step",
-                     "threads"});
+                     "threads", "edm_tolerance"});
     FitOptions& o = pb.options;
     o.loss = r.string("loss").value_or("none");
     if (o.loss != "none" && o.loss != "huber" && o.loss != "cauchy")
@@ -380,6 +380,9 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     if (!(o.fd_step > 0 && o.fd_step <= 0.5)) r.fail("fd_step", format_double(o.fd_step), "must be in (0, 0.5]");
     o.threads = static_cast<int>(r.integer("threads").value_or(2));
     if (o.threads < 1 || o.threads > 256) r.fail("threads", std::to_string(o.threads), "must be in [1, 256]");
+    o.edm_tolerance = r.number("edm_tolerance").value_or(1e-2);
+    if (!(o.edm_tolerance >= 0 && o.edm_tolerance < 1))
+      r.fail("edm_tolerance", format_double(o.edm_tolerance), "must be in [0, 1) (0: off)");
   }
 
   // [[parameters]]

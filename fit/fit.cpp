@@ -254,6 +254,13 @@ class Evaluator {
     std::vector<double> roughness;
   };
 
+  // The cached evaluation at θ, or null (runs nothing).
+  std::shared_ptr<const Entry> cached(const std::vector<double>& theta) const {
+    for (const auto& e : cache_)
+      if (e->theta == theta) return e;
+    return nullptr;
+  }
+
   std::shared_ptr<const Entry> evaluate(const std::vector<double>& theta, bool jacobian) {
     std::shared_ptr<Entry> e = find(theta);
     const bool need_r = !e;
@@ -517,6 +524,7 @@ Checkpoint read_checkpoint(const std::string& path, const FitProblem& pb) {
 
 struct ProgressState {
   Checkpoint cp;
+  bool edm_converged = false;  // stopped by FitOptions::edm_tolerance
   double wall_s0 = 0;
   int simulations0 = 0;
 };
@@ -538,6 +546,13 @@ class Progress : public ceres::IterationCallback {
       for (size_t j = 0; j < theta_.size(); ++j) h.values.push_back(to_natural(pb_.parameters[j], theta_[j]));
       state_.cp.history.push_back(h);
     }
+    // The EDM test at an accepted point (its Jacobian is cached by then);
+    // not under a robust loss, whose cost is not ½‖r‖².
+    bool stop = false;
+    if (pb_.options.edm_tolerance > 0 && pb_.options.loss == "none" && (s.iteration == 0 || s.step_is_successful))
+      if (const auto e = ev_.cached(theta_); e && e->J.size() > 0)
+        stop = expected_distance_to_minimum(e->r, e->J) <= pb_.options.edm_tolerance;
+    state_.edm_converged = stop;
     state_.cp.theta = theta_;
     state_.cp.radius = s.trust_region_radius;
     state_.cp.wall_s = wall;
@@ -560,7 +575,7 @@ class Progress : public ceres::IterationCallback {
                     values.c_str(), wall, state_.cp.simulations, per * std::max(0, max_ - done));
       run_.log(line);
     }
-    return ceres::SOLVER_CONTINUE;
+    return stop ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
   }
 
  private:
@@ -588,6 +603,15 @@ std::vector<std::vector<double>> simulate_targets(const FitProblem& pb, const Ma
     if (complete) complete->push_back(r.complete ? 1 : 0);
   }
   return out;
+}
+
+double expected_distance_to_minimum(const Eigen::VectorXd& r, const Eigen::MatrixXd& J) {
+  const long m = r.size(), p = J.cols();
+  if (J.size() == 0 || m <= p) return std::numeric_limits<double>::quiet_NaN();
+  const double sigma2 = r.squaredNorm() / (m - p);
+  if (!(sigma2 > 0)) return 0.0;
+  const Eigen::VectorXd step = Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(J).solve(r);
+  return (J * step).squaredNorm() / sigma2;
 }
 
 FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
@@ -669,8 +693,18 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   const auto e = ev.evaluate(theta, true);
   const int m = ev.num_residuals();
   res.cost = 0.5 * e->r.squaredNorm();
-  res.converged = summary.termination_type == ceres::CONVERGENCE;
+  res.edm = expected_distance_to_minimum(e->r, e->J);
+  res.converged = summary.termination_type == ceres::CONVERGENCE ||
+                  (summary.termination_type == ceres::USER_SUCCESS && state.edm_converged);
   res.message = summary.message;
+  if (summary.termination_type == ceres::USER_SUCCESS && state.edm_converged) {
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "EDM %.3g <= %.3g: the Gauss-Newton step would gain less than %.3g of chi^2 in units of the "
+                  "residual variance",
+                  res.edm, pb.options.edm_tolerance, pb.options.edm_tolerance);
+    res.message = line;
+  }
   if (so.max_num_iterations == 0) res.message = "no iterations left (max_iterations reached before resuming)";
 
   // Covariance of θ: (JᵀJ)⁺ by Ceres' DENSE_SVD (rank-deficient problems

@@ -37,11 +37,14 @@
 //                   lm_damping = "marquardt" | "levenberg" (the step's
 //                   regulariser: diag(JᵀJ), or the identity in the fitted
 //                   coordinates, which keeps weakly determined parameters
-//                   from taking the step)
+//                   from taking the step), edm_tolerance (1e-2; 0: off)
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "protocols/curve.hpp"
 #include "protocols/protocol.hpp"
@@ -95,6 +98,14 @@ struct FitOptions {
   std::string jacobian = "central";
   std::string lm_damping = "marquardt";  // "marquardt" (D = diag JᵀJ) or "levenberg" (D = I in ln θ)
   double tolerance = 1e-5;     // Ceres function and parameter tolerances (the objective has a noise floor: Newton tolerance)
+  // Converged also when the expected distance to the minimum is this small:
+  // EDM = ‖J J⁺ r‖² / σ², the χ² the Gauss–Newton step would still gain,
+  // in units of the residual variance σ² = 2 cost / (m − p). A curve that
+  // jumps between equilibria near the optimum makes Ceres reject step
+  // after step there while its cost test never passes (0: off; not used
+  // with a robust loss). EDM = (m − p) × the relative cost decrease the
+  // step predicts.
+  double edm_tolerance = 1e-2;
   double fd_step = 1e-2;       // central-difference step: in ln(k) for log parameters, absolute for linear
   int threads = 2;             // concurrent protocol runs
 };
@@ -145,7 +156,8 @@ struct FitResult {
   std::vector<FitIteration> history;
   std::vector<TargetFit> targets;
   bool converged = false;
-  std::string message;         // Ceres' termination message
+  std::string message;         // Ceres' termination message (or the EDM test's)
+  double edm = std::numeric_limits<double>::quiet_NaN();  // at the best point (FitOptions::edm_tolerance)
   double cost = 0;
   int simulations = 0;
   double wall_s = 0;
@@ -170,6 +182,12 @@ bool parameter_affects(const TargetSpec& target, FitParameter parameter);
 // that enters a target is energy-linear (k_b, k_w, Y) and every such target
 // is a quasi-static tensile force curve without friction; else the reason.
 std::string analytic_jacobian_problem(const FitProblem& problem);
+
+// Expected distance to the minimum of ½‖r‖² in χ² units: ‖J J⁺ r‖² / σ²
+// with σ² = ‖r‖² / (m − p), the decrease the Gauss–Newton step predicts
+// (minimum-norm where J is rank-deficient). NaN without a Jacobian or
+// when m ≤ p (FitOptions::edm_tolerance).
+double expected_distance_to_minimum(const Eigen::VectorXd& r, const Eigen::MatrixXd& J);
 
 // Runs the fit. Throws InputError / NumericalError.
 FitResult run_fit(const FitProblem& problem, const FitRunOptions& run = {});

@@ -50,6 +50,7 @@ void write_fit_result(const std::string& path, const FitProblem& pb, const FitRe
   f.attr("/fit", "converged", static_cast<std::int64_t>(r.converged ? 1 : 0));
   f.attr("/fit", "message", r.message);
   f.attr("/fit", "cost", r.cost);
+  f.attr("/fit", "edm", r.edm);
   f.attr("/fit", "residual_sigma", r.residual_sigma);
   f.attr("/fit", "simulations", static_cast<std::int64_t>(r.simulations));
   f.attr("/fit", "wall_s", r.wall_s, "s");
@@ -127,7 +128,7 @@ std::string fit_json(const FitResult& r) {
     o << (t ? ", " : "") << json_string(r.targets[t].name) << ": {\"rms\": " << json_number(r.targets[t].rms)
       << ", \"relative_rms\": " << json_number(r.targets[t].relative_rms)
       << ", \"complete\": " << (r.targets[t].complete ? "true" : "false") << "}";
-  o << "}, \"cost\": " << json_number(r.cost) << ", \"iterations\": "
+  o << "}, \"cost\": " << json_number(r.cost) << ", \"edm\": " << json_number(r.edm) << ", \"iterations\": "
     << (r.history.empty() ? 0 : r.history.back().iteration) << ", \"simulations\": " << r.simulations
     << ", \"wall_s\": " << json_number(r.wall_s) << ", \"resumed\": " << (r.resumed ? "true" : "false") << "}";
   return o.str();

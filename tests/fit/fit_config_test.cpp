@@ -192,6 +192,44 @@ TEST_F(FitConfig, FitOptions) {
             "levenberg");
   expect_error(base(kb(), target("good.csv"), "[fit]\nmax_iterations = -2\n"), "fit.max_iterations", {"-2"});
   expect_error(base(kb(), target("good.csv"), "[fit]\nfd_step = 2.0\n"), "fit.fd_step", {"2.0"});
+  EXPECT_EQ(ok.options.edm_tolerance, 1e-2);
+  EXPECT_EQ(load(base(kb(), target("good.csv"), "[fit]\nedm_tolerance = 0\n")).options.edm_tolerance, 0.0);
+  expect_error(base(kb(), target("good.csv"), "[fit]\nedm_tolerance = -0.1\n"), "fit.edm_tolerance", {"-0.1"});
+  expect_error(base(kb(), target("good.csv"), "[fit]\nedm_tolerance = 1.5\n"), "fit.edm_tolerance", {"1.5"});
+}
+
+// The EDM of a linear least-squares problem r(θ) = J θ − y is exact: the
+// Gauss–Newton step reaches the minimum, so EDM = (‖r‖² − ‖r*‖²) / σ².
+TEST(FitEdm, LinearProblemGivesTheExactDecreaseInNoiseUnits) {
+  Eigen::MatrixXd J(6, 2);
+  J << 1, 0.1, 1, 0.4, 1, 0.9, 1, 1.3, 1, 2.0, 1, 2.2;
+  Eigen::VectorXd y(6);
+  y << 0.3, 0.7, 1.1, 1.8, 2.2, 2.9;
+  const Eigen::VectorXd best = J.colPivHouseholderQr().solve(y);
+  // At the optimum nothing is left to gain.
+  EXPECT_NEAR(expected_distance_to_minimum(J * best - y, J), 0.0, 1e-20);
+  // Off it by δ: the cost falls by ½‖J δ‖², i.e. EDM = ‖J δ‖² / σ² with σ²
+  // from the residuals where the EDM is evaluated.
+  const Eigen::Vector2d delta(0.05, -0.02);
+  const Eigen::VectorXd r = J * (best + delta) - y;
+  const double sigma2 = r.squaredNorm() / 4.0;
+  EXPECT_NEAR(expected_distance_to_minimum(r, J), (J * delta).squaredNorm() / sigma2, 1e-12);
+  const Eigen::VectorXd r_star = J * best - y;
+  EXPECT_NEAR(expected_distance_to_minimum(r, J), (r.squaredNorm() - r_star.squaredNorm()) / sigma2, 1e-12);
+}
+
+// A parameter the targets do not see (a zero column, damping from
+// quasi-static curves) adds nothing: the minimum-norm step ignores it.
+TEST(FitEdm, ZeroColumnAndTooFewResiduals) {
+  Eigen::MatrixXd J(4, 2);
+  J << 1, 0, 2, 0, 3, 0, 4, 0;
+  Eigen::VectorXd r(4);
+  r << 0.5, 0.1, -0.2, 0.3;
+  Eigen::MatrixXd J1 = J.leftCols(1);
+  EXPECT_NEAR(expected_distance_to_minimum(r, J) * 3.0 / 2.0, expected_distance_to_minimum(r, J1), 1e-12)
+      << "same projection, σ² with m − p = 2 against 3";
+  EXPECT_TRUE(std::isnan(expected_distance_to_minimum(r.head(2), J.topRows(2))));
+  EXPECT_TRUE(std::isnan(expected_distance_to_minimum(r, Eigen::MatrixXd())));
 }
 
 TEST_F(FitConfig, InlineProtocolTableAndRelativePaths) {

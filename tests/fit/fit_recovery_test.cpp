@@ -162,6 +162,28 @@ TEST(FitRecovery, FrictionFromACycle) {
   }
 }
 
+// The EDM test (fit option edm_tolerance, default 0.01) ends a fit once the
+// Gauss–Newton step would gain less than 0.01 of χ² in noise units; without
+// it the same fit goes on to Ceres' own tests. Both must end at the same μ
+// within a small fraction of its std, the EDM one in no more iterations.
+TEST(FitRecovery, EdmTestEndsAtTheSamePointNoLater) {
+  FitProblem pb = load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery_friction.toml");
+  ASSERT_EQ(pb.options.edm_tolerance, 1e-2);
+  const FitResult with = run_fit(pb);
+  pb.options.edm_tolerance = 0;
+  const FitResult without = run_fit(pb);
+  const auto iterations = [](const FitResult& r) { return r.history.empty() ? 0 : r.history.back().iteration; };
+  std::printf("[measured] EDM test: mu %.6f after %d iterations (%s, EDM %.3g); without: mu %.6f after %d (%s, EDM %.3g)\n",
+              with.value[0], iterations(with), with.message.c_str(), with.edm, without.value[0], iterations(without),
+              without.message.c_str(), without.edm);
+  EXPECT_TRUE(with.converged);
+  EXPECT_NE(with.message.find("EDM"), std::string::npos) << with.message;
+  EXPECT_LE(with.edm, 1e-2);
+  EXPECT_EQ(without.message.find("EDM"), std::string::npos) << without.message;
+  EXPECT_LE(iterations(with), iterations(without));
+  EXPECT_LT(std::abs(with.value[0] - without.value[0]), 0.2 * with.std[0]);
+}
+
 // Damping cannot be seen in quasi-static runs (no inertia, no damping): its
 // Jacobian columns are exactly zero; alpha and beta must come out
 // undetermined (std NaN), not "fitted", while k_b stays determined.
