@@ -111,7 +111,9 @@ struct Path {
 
 class Driver {
  public:
-  Driver(Rig& rig, Path path, double p0) : rig_(rig), path_(std::move(path)), p_(p0) {}
+  // static_only: quasi-static even in a dynamic protocol (the mount).
+  Driver(Rig& rig, Path path, double p0, bool static_only = false)
+      : rig_(rig), path_(std::move(path)), p_(p0), static_only_(static_only) {}
   double p() const { return p_; }
   void reset(double p) { p_ = p; }
   std::string failure;
@@ -126,7 +128,7 @@ class Driver {
       const double next = std::abs(target - p_) <= std::abs(step) * (1 + 1e-12) ? target : p_ + step;
       const Eigen::VectorXd saved = rig_.sim->config;
       bool ok = false;
-      if (rig_.options.rate) {
+      if (rig_.options.rate && !static_only_) {
         ok = dynamic_move(next);
       } else {
         if (path_.predict) path_.predict(p_, next, rig_.sim->config);
@@ -189,6 +191,7 @@ class Driver {
   Rig& rig_;
   Path path_;
   double p_;
+  bool static_only_ = false;
 };
 
 // Clamp B moved along the pull axis by p·gauge (p = strain).
@@ -358,7 +361,8 @@ void mount(Rig& rig, double force_tolerance, const ProtocolProgress& progress) {
   if (std::abs(f0) <= force_tolerance) return;
   // Bracket the zero: step towards it by 2 % of the gauge at a time.
   rig.mount_searched = true;
-  Driver d(rig, stretch_path(rig), 0.0);
+  // A lab mount is static, whatever rate the test then runs at.
+  Driver d(rig, stretch_path(rig), 0.0, /*static_only=*/true);
   const double dir = f0 > 0 ? -1.0 : 1.0;
   double p0 = 0, p1 = 0, f1 = f0;
   for (int i = 0; i < 15 && f1 * f0 > 0; ++i) {

@@ -207,6 +207,25 @@ TEST(Tensile, StrainControlledCycleTurnsAtMaxStrain) {
   EXPECT_NEAR(r.curve.x.back(), 0.0, 1e-12);
 }
 
+// A dynamic run is mounted as a quasi-static one: the zero-force search is
+// static whatever the rate, so the curve starts from the same state and
+// force. (It used to follow the rate: 0.0006 against −0.0011 N/m here.)
+TEST(Tensile, DynamicRunMountsAsTheQuasiStaticOne) {
+  const std::vector<std::string> sets = {"protocol=tensile", "direction=wale", "max_force_N_per_m=5",
+                                         "max_strain=0.002", "load_steps=2", "unload=false", "frames=0"};
+  std::vector<std::string> dynamic = sets;
+  dynamic.push_back("rate=1");
+  const ProtocolResult qs = run("garter", 4, 4, sets, "-friction,-gravity");
+  const ProtocolResult dyn = run("garter", 4, 4, dynamic, "-friction,-gravity");
+  ASSERT_FALSE(qs.curve.x.empty());
+  ASSERT_FALSE(dyn.curve.x.empty());
+  EXPECT_TRUE(dyn.effects.inertia);
+  std::printf("[measured] mount force: quasi-static %.3g N/m, at 1 strain/s %.3g N/m\n", qs.curve.y[0], dyn.curve.y[0]);
+  EXPECT_EQ(dyn.curve.x[0], 0.0);
+  EXPECT_NEAR(dyn.curve.y[0], qs.curve.y[0], 1e-9);
+  EXPECT_LE(std::abs(qs.curve.y[0]), 2e-3 * 5);  // the mount's tolerance
+}
+
 TEST(ProtocolErrors, BadOptionsNameTheKey) {
   ProtocolOptions o;
   auto message = [&](const std::string& set) {
