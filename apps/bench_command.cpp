@@ -28,6 +28,12 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / v.size();
+}
+
 double peak_rss_mb() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -63,13 +69,16 @@ void register_bench(CLI::App& app) {
   auto schemes = std::make_shared<std::string>("newton,linearised");
   auto solver = std::make_shared<std::string>("auto");
   auto json = std::make_shared<bool>(false);
+  auto reuse_iterations = std::make_shared<int>(LinearSolverOptions{}.reuse_max_iterations);
   auto projection = std::make_shared<std::string>("adaptive");
   step->add_option("--loops", *loops, "comma list of approximate loop counts");
   step->add_option("--warmup", *warmup, "untimed steps first, so the swatch is in motion");
   step->add_option("--steps", *timed, "timed steps per size and scheme (the median is reported)");
   step->add_option("--schemes", *schemes, "newton (converged) and/or linearised (one step)");
-  step->add_option("--linear-solver", *solver, "auto, cholesky or pcg");
+  step->add_option("--linear-solver", *solver, "auto, cholesky, pcg or reuse");
   step->add_option("--projection", *projection, "PSD projection of term Hessians: adaptive, always, never, or shifted (exact Hessian, Levenberg–Marquardt shift)");
+  step->add_option("--reuse-iterations", *reuse_iterations,
+                   "reuse: CG iterations after which the current matrix is factorised");
   step->add_flag("--json", *json, "one JSON object per size and scheme on stdout");
   register_bench_protocols(*bench);
   bench->require_subcommand(1);
@@ -89,8 +98,9 @@ void register_bench(CLI::App& app) {
         throw ConfigError("--steps", "steps", std::to_string(*timed), "need ≥ 1 timed step, ≥ 0 warm-up");
       const Preset p = preset("sweater");
       if (!*json)
-        std::printf("%8s %9s %-10s %14s %8s %10s %10s %10s %8s\n", "loops", "dofs", "scheme",
-                    "us/dof/step", "newton", "assembly", "solve", "step", "rss_MB");
+        std::printf("%8s %9s %-10s %14s %8s %10s %10s %10s %8s %-8s %s %s %s\n", "loops", "dofs", "scheme",
+                    "us/dof/step", "newton", "assembly", "solve", "step", "rss_MB", "solver",
+                    "factorisations/timed", "linear_its", "mean_step");
       for (int n : sizes) {
         const int side = std::max(2, static_cast<int>(std::lround(std::sqrt(double(n)))));
         const SwatchSpec spec = preset_swatch(
@@ -104,6 +114,9 @@ void register_bench(CLI::App& app) {
           opt.newton.single_step = scheme == "linearised";
           opt.newton.projection = parse_projection(*projection, "--projection", "projection");
           opt.newton.linear.kind = parse_linear_solver(*solver, "--linear-solver", "linear_solver");
+          opt.newton.linear.reuse_max_iterations = *reuse_iterations;
+          if (const std::string e = opt.newton.linear.validate(); !e.empty())
+            throw ConfigError("--reuse-iterations", "reuse_iterations", std::to_string(*reuse_iterations), e);
           Simulator sim(model, opt);
           sim.layout_changed();
           // Progress on stderr after every step (a step of the sweater size
@@ -116,28 +129,35 @@ void register_bench(CLI::App& app) {
                          done <= *warmup ? "warm-up" : "timed", last_s, last_s * (total - done));
           };
           for (int i = 0; i < *warmup; ++i) progress(i + 1, sim.step().wall_s);
-          std::vector<double> wall, assembly, solve, newton;
+          std::vector<double> wall, assembly, solve, newton, linear;
+          const long factorizations_before = sim.linear_solver().factorizations();
           for (int i = 0; i < *timed; ++i) {
+            const long linear_before = sim.linear_solver().total_iterations();
             const StepStats st = sim.step();
+            linear.push_back(sim.linear_solver().total_iterations() - linear_before);
             wall.push_back(st.wall_s);
             assembly.push_back(st.assembly_s);
             solve.push_back(st.solve_s);
             newton.push_back(st.newton_iterations);
             progress(*warmup + i + 1, st.wall_s);
           }
+          const long factorizations = sim.linear_solver().factorizations() - factorizations_before;
           const int dofs = model.layout.num_free();
           const double us = 1e6 * median(wall) / dofs;
           const int loops_built = spec.courses * spec.wales;
           if (*json) {
             std::printf("{\"loops\": %d, \"dofs\": %d, \"scheme\": \"%s\", \"us_per_dof_step\": %.4g, "
                         "\"newton_iterations\": %.3g, \"assembly_s\": %.4g, \"solve_s\": %.4g, "
-                        "\"step_s\": %.4g, \"peak_rss_mb\": %.1f}\n",
+                        "\"step_s\": %.4g, \"peak_rss_mb\": %.1f, \"linear_solver\": \"%s\", "
+                        "\"factorizations\": %ld, \"timed_steps\": %d, \"linear_iterations\": %.3g, \"mean_step_s\": %.4g}\n",
                         loops_built, dofs, scheme.c_str(), us, median(newton), median(assembly),
-                        median(solve), median(wall), peak_rss_mb());
+                        median(solve), median(wall), peak_rss_mb(),
+                        to_string(sim.linear_solver().kind_used()).c_str(), factorizations, *timed, median(linear), mean(wall));
           } else {
-            std::printf("%8d %9d %-10s %14.3f %8.1f %10.4f %10.4f %10.4f %8.1f\n", loops_built, dofs,
-                        scheme.c_str(), us, median(newton), median(assembly), median(solve),
-                        median(wall), peak_rss_mb());
+            std::printf("%8d %9d %-10s %14.3f %8.1f %10.4f %10.4f %10.4f %8.1f %-8s %4ld/%d %6.0f %9.4f\n", loops_built,
+                        dofs, scheme.c_str(), us, median(newton), median(assembly), median(solve),
+                        median(wall), peak_rss_mb(), to_string(sim.linear_solver().kind_used()).c_str(),
+                        factorizations, *timed, median(linear), mean(wall));
           }
           std::fflush(stdout);
         }

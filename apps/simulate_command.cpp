@@ -62,7 +62,7 @@ void register_simulate(CLI::App& app) {
                   "friction projections per step (>1 iterates to consistency)");
   cmd->add_flag("--single-step", sim->single_step,
                 "one linearised Newton step per time step (the paper's scheme)");
-  cmd->add_option("--linear-solver", sim->linear_solver, "auto, cholesky or pcg");
+  cmd->add_option("--linear-solver", sim->linear_solver, "auto, cholesky, pcg or reuse");
   cmd->add_option("--projection", sim->projection, "PSD projection of term Hessians: adaptive, always, never, or shifted (exact Hessian, Levenberg–Marquardt shift)");
   cmd->callback([flags, sim] {
     set_selected([flags, sim] {

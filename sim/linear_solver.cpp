@@ -1,5 +1,7 @@
 #include "sim/linear_solver.hpp"
 
+#include <chrono>
+
 #include <Eigen/CholmodSupport>
 #include <Eigen/IterativeLinearSolvers>
 
@@ -12,6 +14,7 @@ std::string LinearSolverOptions::validate() const {
   if (!(pcg_tolerance > 0 && pcg_tolerance < 1))
     return "pcg_tolerance: must be in (0, 1) (got " + std::to_string(pcg_tolerance) + ")";
   if (pcg_max_iterations < 1) return "pcg_max_iterations: must be ≥ 1";
+  if (reuse_max_iterations < 1) return "reuse_max_iterations: must be ≥ 1";
   return "";
 }
 
@@ -20,7 +23,8 @@ LinearSolverKind parse_linear_solver(const std::string& name, const std::string&
   if (name == "auto") return LinearSolverKind::Auto;
   if (name == "cholesky" || name == "cholmod") return LinearSolverKind::Cholesky;
   if (name == "pcg" || name == "cg") return LinearSolverKind::PCG;
-  throw ConfigError(source, key, name, "unknown linear solver; known: auto, cholesky, pcg");
+  if (name == "reuse") return LinearSolverKind::Reuse;
+  throw ConfigError(source, key, name, "unknown linear solver; known: auto, cholesky, pcg, reuse");
 }
 
 std::string to_string(LinearSolverKind kind) {
@@ -28,6 +32,7 @@ std::string to_string(LinearSolverKind kind) {
     case LinearSolverKind::Auto: return "auto";
     case LinearSolverKind::Cholesky: return "cholesky";
     case LinearSolverKind::PCG: return "pcg";
+    case LinearSolverKind::Reuse: return "reuse";
   }
   return "?";
 }
@@ -37,6 +42,15 @@ struct LinearSolver::Impl {
   Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower> cholesky;
   Eigen::ConjugateGradient<Matrix, Eigen::Lower, Eigen::DiagonalPreconditioner<double>> pcg;
   bool analysed = false;
+  // Reuse: whether `cholesky` holds a factor, whether it is of the matrix
+  // given to the last factorize(), and that matrix.
+  bool has_factor = false, fresh = false, refactor_next = false;
+  // Reuse's cost rule: the seconds this factor has cost so far (its
+  // factorisation and the CG solves with it) and the number of solves.
+  double cycle_s = 0;
+  int cycle_solves = 0;
+  const Matrix* current = nullptr;
+  Eigen::VectorXd r, z, p, Ap;
   Impl() {
     // Not-positive-definite is an expected outcome (the caller regularises):
     // keep CHOLMOD from printing it.
@@ -59,7 +73,7 @@ void LinearSolver::reset() {
 bool LinearSolver::factorize(const Eigen::SparseMatrix<double>& lower) {
   used_ = options_.kind;
   if (used_ == LinearSolverKind::Auto)
-    used_ = lower.rows() > options_.auto_pcg_above ? LinearSolverKind::PCG
+    used_ = lower.rows() > options_.auto_pcg_above ? LinearSolverKind::Reuse
                                                    : LinearSolverKind::Cholesky;
   if (used_ == LinearSolverKind::PCG) {
     impl_->pcg.setTolerance(options_.pcg_tolerance);
@@ -67,21 +81,103 @@ bool LinearSolver::factorize(const Eigen::SparseMatrix<double>& lower) {
     impl_->pcg.compute(lower);
     return impl_->pcg.info() == Eigen::Success;
   }
+  const bool same_pattern =
+      impl_->analysed && impl_->rows == lower.rows() && impl_->nnz == lower.nonZeros();
+  if (used_ == LinearSolverKind::Reuse) {
+    impl_->current = &lower;
+    if (impl_->has_factor && same_pattern && !impl_->refactor_next) {
+      impl_->fresh = false;  // keep the old factor; solve() finds out whether it still serves
+      return true;
+    }
+  }
+  return cholesky_factorize(lower);
+}
+
+bool LinearSolver::cholesky_factorize(const Eigen::SparseMatrix<double>& lower) {
   if (!impl_->analysed || impl_->rows != lower.rows() || impl_->nnz != lower.nonZeros()) {
     impl_->cholesky.analyzePattern(lower);
     impl_->analysed = true;
     impl_->rows = lower.rows();
     impl_->nnz = lower.nonZeros();
   }
+  ++factorizations_;
+  const auto t0 = std::chrono::steady_clock::now();
   impl_->cholesky.factorize(lower);
-  return impl_->cholesky.info() == Eigen::Success;
+  const bool ok = impl_->cholesky.info() == Eigen::Success;
+  impl_->cycle_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  impl_->cycle_solves = 1;
+  // A failed factorisation leaves no usable factor behind.
+  impl_->has_factor = ok;
+  impl_->fresh = ok;
+  impl_->refactor_next = false;
+  return ok;
+}
+
+// Conjugate gradients on the current matrix, preconditioned by the old
+// factor, from x = 0. Returns false when it does not reach the tolerance in
+// reuse_max_iterations or meets non-positive curvature.
+bool LinearSolver::reuse_pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+  Impl& m = *impl_;
+  const auto A = m.current->selfadjointView<Eigen::Lower>();
+  const double target = options_.pcg_tolerance * b.norm();
+  x.setZero(b.size());
+  m.r = b;
+  m.z = m.cholesky.solve(m.r);
+  m.p = m.z;
+  double rz = m.r.dot(m.z);
+  for (int k = 1; k <= options_.reuse_max_iterations; ++k) {
+    m.Ap.noalias() = A * m.p;
+    const double pAp = m.p.dot(m.Ap);
+    if (!(pAp > 0) || !(rz > 0)) return false;
+    const double a = rz / pAp;
+    x.noalias() += a * m.p;
+    m.r.noalias() -= a * m.Ap;
+    iterations_ = k;
+    if (m.r.norm() <= target) return x.allFinite();
+    m.z = m.cholesky.solve(m.r);
+    const double rz_next = m.r.dot(m.z);
+    m.p = m.z + (rz_next / rz) * m.p;
+    rz = rz_next;
+  }
+  return false;
 }
 
 bool LinearSolver::solve(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) {
+  const bool ok = solve_once(rhs, x);
+  total_iterations_ += iterations_;
+  return ok;
+}
+
+bool LinearSolver::solve_once(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) {
   if (used_ == LinearSolverKind::PCG) {
     x = impl_->pcg.solve(rhs);
     iterations_ = static_cast<int>(impl_->pcg.iterations());
     return impl_->pcg.info() == Eigen::Success && x.allFinite();
+  }
+  if (used_ == LinearSolverKind::Reuse) {
+    iterations_ = 0;
+    if (!impl_->fresh) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (reuse_pcg(rhs, x)) {
+        const double cg_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        Impl& m = *impl_;
+        // Factorise at the next matrix when this solve cost more than the
+        // factor's mean cost per solve so far: the factor is ageing faster
+        // than a new one would pay back (with reuse_by_cost off, only when
+        // CG slows to half its limit).
+        const bool ageing = options_.reuse_by_cost ? cg_s * (m.cycle_solves + 1) > m.cycle_s + cg_s
+                                                   : 2 * iterations_ > options_.reuse_max_iterations;
+        m.cycle_s += cg_s;
+        ++m.cycle_solves;
+        if (ageing) m.refactor_next = true;
+        return true;
+      }
+      // The old factor no longer serves: factorise the current matrix. If
+      // that fails the matrix is not positive definite (the caller regularises).
+      if (!cholesky_factorize(*impl_->current)) return false;
+    }
+    x = impl_->cholesky.solve(rhs);
+    return impl_->cholesky.info() == Eigen::Success && x.allFinite();
   }
   x = impl_->cholesky.solve(rhs);
   iterations_ = 1;

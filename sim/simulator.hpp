@@ -69,6 +69,7 @@ class Simulator {
   Assembler& assembler() { return assembler_; }
   const SimulatorOptions& options() const { return options_; }
   SimulatorOptions& options() { return options_; }
+  const LinearSolver& linear_solver() const { return solver_; }
 
   // Full configuration (positions and arc coordinates of every node) and the
   // velocity of every entry (prescribed entries: the velocity the scene sets).
