@@ -60,13 +60,19 @@ class EnergyTerm {
 };
 
 // Projects a symmetric matrix onto the PSD cone (clamps negative eigenvalues).
+// The small fixed-size products here and in Reduction are lazy
+// (coefficient-wise) products: for sizes whose rows + columns + depth reach
+// 20, Eigen otherwise takes its blocked GEMM path, whose packing costs more
+// than it saves (perf on `knitcal bench step --loops 1000`: its kernel took
+// 4.4 % of the cycles, none after).
 template <int N>
 Mat<N> project_psd(const Mat<N>& h) {
   Eigen::SelfAdjointEigenSolver<Mat<N>> eig(h);
   Vec<N> d = eig.eigenvalues();
   if (d.minCoeff() >= 0) return h;
   d = d.cwiseMax(0.0);
-  return eig.eigenvectors() * d.asDiagonal() * eig.eigenvectors().transpose();
+  const Mat<N> vd = eig.eigenvectors() * d.asDiagonal();
+  return vd.lazyProduct(eig.eigenvectors().transpose());
 }
 
 // A term whose energy depends on its N local DoFs only through R linear
@@ -81,9 +87,13 @@ struct Reduction {
   explicit Reduction(const Eigen::Matrix<double, R, N>& j)
       : J(j), G((j * j.transpose()).inverse()) {}
   Mat<N> project(const Mat<N>& h) const {
-    const Mat<R> f = G * (J * h * J.transpose()) * G;
+    const Eigen::Matrix<double, R, N> jh = J.lazyProduct(h);
+    const Mat<R> jhj = jh.lazyProduct(J.transpose());
+    const Mat<R> gjhj = G.lazyProduct(jhj);
+    const Mat<R> f = gjhj.lazyProduct(G);
     const Mat<R> fs = 0.5 * (f + f.transpose());
-    return J.transpose() * project_psd<R>(fs) * J;
+    const Eigen::Matrix<double, N, R> jtf = J.transpose().lazyProduct(project_psd<R>(fs));
+    return jtf.lazyProduct(J);
   }
 };
 
