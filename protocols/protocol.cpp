@@ -4,7 +4,6 @@
 #include "protocols/protocol.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <memory>
 #include <sstream>
@@ -14,15 +13,11 @@
 #include "sim/rest_shape.hpp"
 #include "sim/scenes.hpp"
 #include "sim/swatch.hpp"
+#include "sim/wall_clock.hpp"
 
 namespace knitcal {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // The loops' nodes of a set of courses or wales.
 std::vector<int> loop_nodes(const Topology& t, const std::vector<int>& loops) {

@@ -1,11 +1,10 @@
 #include "sim/linear_solver.hpp"
 
-#include <chrono>
-
 #include <Eigen/CholmodSupport>
 #include <Eigen/IterativeLinearSolvers>
 
 #include "sim/errors.hpp"
+#include "sim/wall_clock.hpp"
 
 namespace knitcal {
 
@@ -58,6 +57,10 @@ struct LinearSolver::Impl {
     cholesky.cholmod().error_handler = nullptr;
   }
   Eigen::Index rows = -1, nnz = -1;
+  // Whether the symbolic analysis is of `lower`'s pattern.
+  bool analysed_for(const Matrix& lower) const {
+    return analysed && rows == lower.rows() && nnz == lower.nonZeros();
+  }
 };
 
 LinearSolver::LinearSolver(LinearSolverOptions options)
@@ -81,11 +84,9 @@ bool LinearSolver::factorize(const Eigen::SparseMatrix<double>& lower) {
     impl_->pcg.compute(lower);
     return impl_->pcg.info() == Eigen::Success;
   }
-  const bool same_pattern =
-      impl_->analysed && impl_->rows == lower.rows() && impl_->nnz == lower.nonZeros();
   if (used_ == LinearSolverKind::Reuse) {
     impl_->current = &lower;
-    if (impl_->has_factor && same_pattern && !impl_->refactor_next) {
+    if (impl_->has_factor && impl_->analysed_for(lower) && !impl_->refactor_next) {
       impl_->fresh = false;  // keep the old factor; solve() finds out whether it still serves
       return true;
     }
@@ -94,17 +95,17 @@ bool LinearSolver::factorize(const Eigen::SparseMatrix<double>& lower) {
 }
 
 bool LinearSolver::cholesky_factorize(const Eigen::SparseMatrix<double>& lower) {
-  if (!impl_->analysed || impl_->rows != lower.rows() || impl_->nnz != lower.nonZeros()) {
+  if (!impl_->analysed_for(lower)) {
     impl_->cholesky.analyzePattern(lower);
     impl_->analysed = true;
     impl_->rows = lower.rows();
     impl_->nnz = lower.nonZeros();
   }
   ++factorizations_;
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
   impl_->cholesky.factorize(lower);
   const bool ok = impl_->cholesky.info() == Eigen::Success;
-  impl_->cycle_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  impl_->cycle_s = seconds_since(t0);
   impl_->cycle_solves = 1;
   // A failed factorisation leaves no usable factor behind.
   impl_->has_factor = ok;
@@ -157,9 +158,9 @@ bool LinearSolver::solve_once(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) {
   if (used_ == LinearSolverKind::Reuse) {
     iterations_ = 0;
     if (!impl_->fresh) {
-      const auto t0 = std::chrono::steady_clock::now();
+      const auto t0 = Clock::now();
       if (reuse_pcg(rhs, x)) {
-        const double cg_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double cg_s = seconds_since(t0);
         Impl& m = *impl_;
         // Factorise at the next matrix when this solve cost more than the
         // factor's mean cost per solve so far: the factor is ageing faster

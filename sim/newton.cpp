@@ -1,21 +1,14 @@
 #include "sim/newton.hpp"
 
 #include "sim/errors.hpp"
+#include "sim/wall_clock.hpp"
 
-#include <chrono>
 #include <cstdio>
 #include <cmath>
 #include <limits>
 #include <sstream>
 
 namespace knitcal {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
-}  // namespace
 
 Projection parse_projection(const std::string& name, const std::string& source,
                             const std::string& key) {

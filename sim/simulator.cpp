@@ -1,6 +1,6 @@
 #include "sim/simulator.hpp"
+#include "sim/wall_clock.hpp"
 
-#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -11,11 +11,6 @@
 namespace knitcal {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 bool is_elastic_family(const std::string& name) { return name != "gravity" && name != "friction"; }
 
