@@ -94,6 +94,19 @@ class Simulator {
   // a smaller load step.
   StepStats solve_static();
 
+  // Relaxes along a continuous path towards a local minimum of V: `steps`
+  // backward-Euler steps from rest, the velocity zeroed after each, so that
+  // each step minimises V(q) + ‖q − q_n‖²_M / (2h²): an implicit gradient
+  // flow in the mass metric (damping off, friction anchors held and not
+  // projected; the caller's static solve projects them), h growing from h0 by
+  // `growth` per step until the proximal term is negligible. A single
+  // static Newton solve from far away lands in whichever basin its line
+  // search happens to reach, so nearby parameters can settle in different
+  // equilibria; the flow's path, and so its end, moves continuously with
+  // them. Returns the summed statistics (converged = every step did);
+  // throws NumericalError when a step fails even after max_halvings.
+  StepStats relax_flow(int steps, double h0, double growth);
+
   EnergyBreakdown energy();
 
  private:

@@ -236,6 +236,50 @@ TEST(Simulator, StaticEquilibriumWithClampedBottomRowAndGravity) {
   }
 }
 
+// The relaxation flow (Simulator::relax_flow) is an implicit gradient flow:
+// each step minimises V + ‖q − q_n‖²_M/(2h²), so V never rises from step to
+// step (up to the Newton tolerance), and after 40 steps with h growing 30 %
+// per step the state is a static equilibrium (the static solve from it
+// needs few iterations, against hundreds from the layout). The flow leaves
+// the run's clock, step size, damping and anchor projection as they were.
+TEST(Simulator, RelaxationFlowDescendsToAnEquilibrium) {
+  Effects fx = Effects::all();
+  fx.set("gravity", false);
+  fx.set("inertia", true);
+  Model m = make_model(4, 4, sweater(), fx);
+  m.layout.prescribe_nodes(course_heads(m, 0));
+  m.layout.prescribe_nodes(course_heads(m, 3));
+  Simulator sim(m, options_for(m, 1e-3));
+  sim.layout_changed();
+  const double e_layout = sim.energy().elastic;
+  double e_prev = e_layout, h = 1e-3, worst_rise = 0;
+  int newton = 0;
+  for (int k = 0; k < 40; ++k, h *= 1.3) {
+    const StepStats st = sim.relax_flow(1, h, 1.3);
+    ASSERT_TRUE(st.converged);
+    newton += st.newton_iterations;
+    const double e = sim.energy().elastic;
+    worst_rise = std::max(worst_rise, (e - e_prev) / e_layout);
+    e_prev = e;
+  }
+  const double e_flow = e_prev;
+  std::printf("[flow] elastic energy %.4g J at the layout, %.4g J after 40 flow steps (%d Newton "
+              "iterations); largest rise between steps %.2e of the layout's\n",
+              e_layout, e_flow, newton, worst_rise);
+  EXPECT_LT(e_flow, 0.5 * e_layout);
+  EXPECT_LT(worst_rise, 1e-7);  // measured 4.3e-9: the end of the flow, at Newton tolerance
+  EXPECT_EQ(sim.time, 0.0);
+  EXPECT_EQ(sim.options().time_step, 1e-3);
+  EXPECT_TRUE(sim.model().effects.damping);
+  EXPECT_TRUE(sim.options().project_static_anchors);
+  EXPECT_EQ(sim.velocity.cwiseAbs().maxCoeff(), 0.0);
+  const StepStats st = sim.solve_static();
+  std::printf("[flow] static solve after the flow: converged %d in %d Newton iterations\n", st.converged ? 1 : 0,
+              st.newton_iterations);
+  EXPECT_TRUE(st.converged);
+  EXPECT_LE(st.newton_iterations, 10);
+}
+
 // The Levenberg–Marquardt mode (exact Hessian, adaptive diagonal shift, no
 // PSD projection) reaches a static equilibrium that is a strict local
 // minimum, not a saddle: the exact Hessian there is positive definite.
