@@ -139,6 +139,8 @@ const std::vector<Key>& keys() {
           [](const ProtocolOptions& o) { return toml_util::toml_string(o.projection); }},
       KNITCAL_DOUBLE("exact_below", exact_below),
       KNITCAL_INT("max_expansions", max_expansions),
+      KNITCAL_INT("mount_flow_steps", mount_flow_steps),
+      KNITCAL_DOUBLE("mount_flow_h0_s", mount_flow_h0_s),
       Key{"rate",
           [](ProtocolOptions& o, const std::string& t, const std::string& src) {
             const std::string u = unquote(t);
@@ -221,6 +223,10 @@ std::string ProtocolOptions::validate() const {
   if (max_newton < 1) return "max_newton: must be ≥ 1 (got " + std::to_string(max_newton) + ")";
   if (max_expansions < 0 || max_expansions > 30)
     return "max_expansions: must be in [0, 30] (got " + std::to_string(max_expansions) + ")";
+  if (mount_flow_steps < 0 || mount_flow_steps > 1000)
+    return "mount_flow_steps: must be in [0, 1000] (got " + std::to_string(mount_flow_steps) + ")";
+  if (!(mount_flow_h0_s > 0) || !std::isfinite(mount_flow_h0_s))
+    return "mount_flow_h0_s: must be a positive finite time step in s (got " + format_double(mount_flow_h0_s) + ")";
   if (!(mount_tolerance_N_per_m >= 0))
     return "mount_tolerance_N_per_m: must be ≥ 0 (0: automatic) (got " + format_double(mount_tolerance_N_per_m) + ")";
   if (anchor_iterations < 1) return "anchor_iterations: must be ≥ 1 (got " + std::to_string(anchor_iterations) + ")";

@@ -66,6 +66,14 @@ struct ProtocolOptions {
   std::string projection = "adaptive";        // projection: PSD projection of term Hessians (adaptive, always, never, shifted)
   double exact_below = 1e-2;                  // exact_below: adaptive projection switches to the exact Hessian here
   int max_expansions = 4;                     // max_expansions: static line search doubles an accepted full step up to this often
+  // mount_flow_steps, mount_flow_h0_s: > 0: the mount relaxes from the
+  // layout along an implicit gradient flow (Simulator::relax_flow, h from h0
+  // growing 30 % per step; 40 steps reach 36 s) before its static solve, so
+  // that the mounted state, and every curve from it, moves continuously with
+  // the material (the fitter's default, kFitMountFlowSteps). 0: one static
+  // Newton solve from the layout (README: why it stays the protocols' default).
+  int mount_flow_steps = 0;
+  double mount_flow_h0_s = 1e-3;
   std::optional<double> rate;                 // rate (1/s strain, deg/s, 1/m/s): dynamic when set
   double time_step_s = 1e-3;                  // dt (dynamic)
   // Swatch preparation.

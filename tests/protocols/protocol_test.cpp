@@ -226,6 +226,46 @@ TEST(Tensile, DynamicRunMountsAsTheQuasiStaticOne) {
   EXPECT_LE(std::abs(qs.curve.y[0]), 2e-3 * 5);  // the mount's tolerance
 }
 
+// The mount's relaxation flow (mount_flow_steps) makes the mounted state
+// move continuously with the material where a static Newton solve from the
+// layout jumps basin: a 4 × 4 garter wale pull on the fitter's fixed strain
+// grid, friction off, at k_b = 1.5e-9 N·m², k_w = 0.09 N (a point of
+// scripts/branch_scan where the Newton mount's curve moved by 14 % of its
+// maximum for k_b × 1.002). The flow's curve must move by O(0.2 %).
+TEST(Tensile, MountFlowMovesContinuouslyWithTheMaterial) {
+  auto curve = [](double kb, int flow) {
+    Material m = sweater();
+    m.bending_stiffness_N_m2 = kb;
+    m.wrapping_stiffness_N = 0.09;
+    ProtocolOptions o;
+    for (const std::string& s : {"protocol=tensile", "direction=wale", "max_force_N_per_m=1e9", "max_strain=0.25",
+                                 "load_steps=5", "unload=false", "frames=0"})
+      set_protocol_option(o, s);
+    o.mount_flow_steps = flow;
+    Effects e = protocol_effects(o);
+    e.apply("-friction");
+    return run_protocol(preset_swatch("sweater", "garter", 4, 4), m, e, o);
+  };
+  auto change = [](const ProtocolResult& a, const ProtocolResult& b) {
+    EXPECT_EQ(a.curve.size(), b.curve.size());
+    double top = 0, d = 0;
+    for (size_t i = 0; i < std::min(a.curve.size(), b.curve.size()); ++i) {
+      top = std::max(top, std::abs(a.curve.y[i]));
+      d = std::max(d, std::abs(a.curve.y[i] - b.curve.y[i]));
+    }
+    return d / top;
+  };
+  const ProtocolResult f1 = curve(1.5e-9, 40), f2 = curve(1.5e-9 * 1.002, 40);
+  const ProtocolResult n1 = curve(1.5e-9, 0), n2 = curve(1.5e-9 * 1.002, 0);
+  const double flow = change(f1, f2), newton = change(n1, n2);
+  std::printf("[measured] k_b x 1.002 moves the curve by %.2f %% of its maximum with the flow mount "
+              "(%d Newton iterations), %.2f %% with the Newton mount (%d)\n",
+              100 * flow, f1.newton_iterations, 100 * newton, n1.newton_iterations);
+  EXPECT_LT(flow, 0.005);
+  ASSERT_FALSE(f1.curve.y.empty());
+  EXPECT_TRUE(std::isfinite(f1.curve.y.back()));
+}
+
 TEST(ProtocolErrors, BadOptionsNameTheKey) {
   ProtocolOptions o;
   auto message = [&](const std::string& set) {
@@ -246,6 +286,9 @@ TEST(ProtocolErrors, BadOptionsNameTheKey) {
   EXPECT_NE(message("load_steps=1").find("load_steps"), std::string::npos);
   EXPECT_NE(message("max_force_N_per_m=nan").find("max_force_N_per_m"), std::string::npos);
   EXPECT_NE(message("rate=-2").find("rate"), std::string::npos);
+  EXPECT_NE(message("mount_flow_steps=-1").find("mount_flow_steps"), std::string::npos);
+  EXPECT_NE(message("mount_flow_h0_s=0").find("mount_flow_h0_s"), std::string::npos);
+  EXPECT_NE(message("mount_flow_h0_s=inf").find("mount_flow_h0_s"), std::string::npos);
 }
 
 TEST(ProtocolErrors, CurvatureOutOfRangeForTheSwatch) {
