@@ -154,6 +154,7 @@ const std::vector<Key>& keys() {
       KNITCAL_BOOL("compensate", compensate),
       KNITCAL_INT("frames", frames),
       KNITCAL_BOOL("regimes", regimes),
+      KNITCAL_BOOL("horizontal_rig", horizontal_rig),
       KNITCAL_DOUBLE("kes.max_force_N_per_m", kes.max_force_N_per_m),
       KNITCAL_DOUBLE("kes.g_from_deg", kes.g_from_deg),
       KNITCAL_DOUBLE("kes.g_to_deg", kes.g_to_deg),
@@ -288,7 +289,7 @@ std::string protocol_options_toml(const ProtocolOptions& options) {
 
 Effects protocol_effects(const ProtocolOptions& options) {
   Effects e = Effects::all();
-  e.gravity = false;  // swatch tests are read without gravity (horizontal lab rigs)
+  e.gravity = false;  // swatch tests are read without gravity (horizontal lab rigs: not along the pull)
   switch (options.kind) {
     case ProtocolKind::Relax:
       e.apply("-friction,-inertia");

@@ -287,7 +287,7 @@ std::unique_ptr<Rig> make_rig(const SwatchSpec& spec, const Material& material, 
                               const ProtocolOptions& options) {
   auto rig = std::make_unique<Rig>();
   rig->options = options;
-  rig->model = build_model(build_swatch(spec), material, effects);
+  rig->model = build_model(build_swatch(spec), protocol_material(material, options), effects);
   const Topology& t = rig->model.topology();
   rig->axis = options.direction == Direction::Wale ? 1 : 0;
   rig->trans = 1 - rig->axis;
@@ -809,6 +809,12 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
 }
 
 }  // namespace
+
+Material protocol_material(const Material& material, const ProtocolOptions& options) {
+  Material m = material;
+  if (options.horizontal_rig) m.gravity_m_per_s2 = Vec3(0, 0, -material.gravity_m_per_s2.norm());
+  return m;
+}
 
 SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material, const ProtocolOptions& options) {
   if (!options.compensate || options.kind == ProtocolKind::Relax) return spec;

@@ -79,6 +79,11 @@ struct ProtocolOptions {
   // Swatch preparation.
   bool compensate = false;                    // compensate: rest-shape compensated layout (see README)
   bool regimes = false;                       // regimes: fit three line pieces to the loading curve
+  // horizontal_rig: the swatch lies on a horizontal rig, so gravity (when
+  // switched on, `--effects +gravity`) acts along −z, across the swatch's
+  // x–y plane, with the material's |g|. false: the material's own vector
+  // (a vertical rig; the sweater preset's points along −y, the wale pull).
+  bool horizontal_rig = true;
   int frames = 3;                             // frames: states saved (start, extreme, end; 0: none)
   KesOptions kes;                             // kes.* keys
   // Analytic sensitivities of the curve (not a file key; the fitter sets
@@ -156,6 +161,10 @@ using ProtocolProgress = std::function<void(double fraction, const std::string& 
 // not relax itself. Callers that run many protocols on one swatch (the
 // fitter) compute it once and run with compensate = false.
 SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material, const ProtocolOptions& options);
+
+// The material the rig simulates: the given one, with gravity across the
+// swatch plane (0, 0, −|g|) on a horizontal rig (ProtocolOptions::horizontal_rig).
+Material protocol_material(const Material& material, const ProtocolOptions& options);
 
 // Runs the protocol. Throws InputError for an impossible protocol on this
 // swatch, NumericalError when the first solve fails. A run that cannot reach

@@ -10,6 +10,7 @@
 #include <map>
 
 #include "protocols/protocol.hpp"
+#include "sim/configuration.hpp"
 #include "sim/errors.hpp"
 #include "sim/presets.hpp"
 
@@ -264,6 +265,45 @@ TEST(Tensile, MountFlowMovesContinuouslyWithTheMaterial) {
   EXPECT_LT(flow, 0.005);
   ASSERT_FALSE(f1.curve.y.empty());
   EXPECT_TRUE(std::isfinite(f1.curve.y.back()));
+}
+
+// On a horizontal rig (the default) gravity, when switched on, pulls the
+// swatch across its plane (−z, the material's |g|); on a vertical one
+// (horizontal_rig=false) it pulls along the material's vector, −y for the
+// sweater preset. Checked on the rig's material, and on the mean node
+// displacement at the mount, gravity on minus off: the swatch sags along
+// the rig's gravity (its in-plane shifts come from the mount settling in
+// another equilibrium, so only the sign along g is asserted).
+TEST(Tensile, GravityActsAcrossAHorizontalRig) {
+  ProtocolOptions o;
+  Material tilted = sweater();
+  tilted.gravity_m_per_s2 = Vec3(3, -4, 0);
+  EXPECT_EQ(protocol_material(tilted, o).gravity_m_per_s2, Vec3(0, 0, -5));
+  o.horizontal_rig = false;
+  EXPECT_EQ(protocol_material(tilted, o).gravity_m_per_s2, Vec3(3, -4, 0));
+
+  auto mean_shift = [](bool horizontal) {
+    std::vector<std::string> sets = {"protocol=tensile", "direction=course", "max_force_N_per_m=5", "max_strain=0.02",
+                                     "load_steps=2", "unload=false", "frames=1"};
+    sets.push_back(std::string("horizontal_rig=") + (horizontal ? "true" : "false"));
+    const ProtocolResult off = run("garter", 4, 4, sets, "-friction");
+    const ProtocolResult on = run("garter", 4, 4, sets, "-friction,+gravity");
+    EXPECT_FALSE(off.frames.empty());
+    EXPECT_FALSE(on.frames.empty());
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    if (off.frames.empty() || on.frames.empty()) return d;
+    const Eigen::VectorXd& a = off.frames.front().config;
+    const Eigen::VectorXd& b = on.frames.front().config;
+    const int nodes = static_cast<int>(a.size()) / kNodeStride;
+    for (int n = 0; n < nodes; ++n) d += (b.segment<3>(x_index(n)) - a.segment<3>(x_index(n))) / nodes;
+    return d;
+  };
+  const Eigen::Vector3d h = mean_shift(true), v = mean_shift(false);
+  std::printf("[measured] mean shift at the mount with gravity, mm: horizontal rig (%.4f, %.4f, %.4f), "
+              "vertical (%.4f, %.4f, %.4f)\n",
+              1e3 * h.x(), 1e3 * h.y(), 1e3 * h.z(), 1e3 * v.x(), 1e3 * v.y(), 1e3 * v.z());
+  EXPECT_LT(h.z(), 0);
+  EXPECT_LT(v.y(), 0);
 }
 
 TEST(ProtocolErrors, BadOptionsNameTheKey) {
