@@ -327,11 +327,12 @@ std::unique_ptr<Rig> make_rig(const SwatchSpec& spec, const Material& material, 
   return rig;
 }
 
-// Mounts the swatch: equilibrium with the clamps at their layout places,
-// then clamp B moved along the pull axis until its reaction is zero (the
-// gauge length of a slack-free, unloaded specimen). Sets the reference.
 constexpr double kMountFlowGrowth = 1.3;  // per step of the mount's relaxation flow
 
+// Mounts the swatch: equilibrium with the clamps at their layout places
+// (after the relaxation flow when mount_flow_steps > 0), then clamp B moved
+// along the pull axis until its reaction is zero (the gauge length of a
+// slack-free, unloaded specimen). Sets the reference.
 void mount(Rig& rig, double force_tolerance, const ProtocolProgress& progress) {
   // The first solve travels far from the layout: report its iterations.
   if (progress)

@@ -271,6 +271,9 @@ std::vector<StepStats> Simulator::advance(double duration) {
 }
 
 StepStats Simulator::relax_flow(int steps, double h0, double growth) {
+  if (!(h0 > 0) || !std::isfinite(h0) || !(growth >= 1) || !std::isfinite(growth) || steps < 0)
+    throw InputError("relax_flow: needs steps ≥ 0, a positive finite h0 and a finite growth ≥ 1 (got " +
+                     std::to_string(steps) + ", " + std::to_string(h0) + ", " + std::to_string(growth) + ")");
   const auto t0 = Clock::now();
   StepStats total;
   const double saved_step = options_.time_step, saved_current = h_current_, saved_time = time;

@@ -103,8 +103,10 @@ class Simulator {
   // static Newton solve from far away lands in whichever basin its line
   // search happens to reach, so nearby parameters can settle in different
   // equilibria; the flow's path, and so its end, moves continuously with
-  // them. Returns the summed statistics (converged = every step did);
-  // throws NumericalError when a step fails even after max_halvings.
+  // them until the path crosses a basin boundary, which is rarer but not
+  // ruled out (fit/README.md has the measured counts). Returns the summed
+  // statistics; throws NumericalError when a step fails even after
+  // max_halvings, InputError for h0 ≤ 0, growth < 1 or steps < 0.
   StepStats relax_flow(int steps, double h0, double growth);
 
   EnergyBreakdown energy();
