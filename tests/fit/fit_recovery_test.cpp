@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+
 #include <unistd.h>
 
 #include <cmath>
@@ -47,6 +49,20 @@ void expect_recovered(const FitResult& r, const char* label) {
     EXPECT_TRUE(r.determined[j]);
     EXPECT_LT(std::abs(err), 3 * r.std[j]) << r.names[j];
   }
+  // Jointly: k_b and k_w are strongly anticorrelated, so the error vector is
+  // judged by its Mahalanobis distance d² = eᵀ C⁻¹ e in ln-parameters (C from
+  // the std and correlation); for two parameters d² < 9.21 is the 99 %
+  // confidence ellipse (χ², 2 degrees of freedom), 5.99 the 95 % one.
+  Eigen::Vector2d e;
+  Eigen::Matrix2d c;
+  for (int i = 0; i < 2; ++i) {
+    e[i] = std::log(r.value[i] / truth[i]);
+    for (int j = 0; j < 2; ++j) c(i, j) = r.correlation[i][j] * (r.std[i] / r.value[i]) * (r.std[j] / r.value[j]);
+  }
+  const double d2 = e.dot(c.ldlt().solve(e));
+  std::printf("[measured] %s: correlation %.3f; joint error d² = %.2f (95 %% ellipse 5.99, 99 %% 9.21)\n", label,
+              r.correlation[0][1], d2);
+  EXPECT_LT(d2, 9.21);
   for (const auto& t : r.targets) {
     std::printf("[measured] %s: target %s: relative RMS %.3f %% (noise 1 %%)\n", label, t.name.c_str(),
                 100 * t.relative_rms);
