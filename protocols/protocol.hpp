@@ -68,10 +68,11 @@ struct ProtocolOptions {
   int max_expansions = 4;                     // max_expansions: static line search doubles an accepted full step up to this often
   // mount_flow_steps, mount_flow_h0_s: > 0: the mount relaxes from the
   // layout along an implicit gradient flow (Simulator::relax_flow, h from h0
-  // growing 30 % per step; 40 steps reach 36 s) before its static solve, so
-  // that the mounted state, and every curve from it, moves continuously with
-  // the material (the fitter's default, kFitMountFlowSteps). 0: one static
-  // Newton solve from the layout (README: why it stays the protocols' default).
+  // growing 30 % per step; 40 steps reach 36 s) before its static solve. The
+  // mounted state then moves continuously over small changes of the
+  // material (k_b × 1.002), though not over 1 % steps (fit/README.md has the
+  // counts and why it is not the default). 0: one static Newton solve from
+  // the layout.
   int mount_flow_steps = 0;
   double mount_flow_h0_s = 1e-3;
   std::optional<double> rate;                 // rate (1/s strain, deg/s, 1/m/s): dynamic when set
