@@ -276,48 +276,47 @@ StepStats Simulator::relax_flow(int steps, double h0, double growth) {
                      std::to_string(steps) + ", " + std::to_string(h0) + ", " + std::to_string(growth) + ")");
   const auto t0 = Clock::now();
   StepStats total;
-  const double saved_step = options_.time_step, saved_current = h_current_, saved_time = time;
-  const bool saved_damping = model_.effects.damping, saved_projection = options_.project_static_anchors;
-  const int saved_iterations = options_.newton.max_iterations;
+  // Everything the flow changes comes back on every exit, exceptions
+  // included; the flow's pseudo-time is not part of the run's clock.
+  struct Restore {
+    Simulator& s;
+    const double time_step = s.options_.time_step, h_current = s.h_current_, time = s.time;
+    const bool damping = s.model_.effects.damping, projection = s.options_.project_static_anchors;
+    const int max_iterations = s.options_.newton.max_iterations;
+    ~Restore() {
+      s.options_.time_step = time_step;
+      s.h_current_ = h_current;
+      s.time = time;
+      s.model_.effects.damping = damping;
+      s.options_.project_static_anchors = projection;
+      s.options_.newton.max_iterations = max_iterations;
+      s.velocity.setZero();
+    }
+  } restore{*this};
   // Late steps are nearly static solves: they get the static iteration limit.
-  options_.newton.max_iterations = std::max(saved_iterations, options_.static_max_iterations);
+  options_.newton.max_iterations = std::max(restore.max_iterations, options_.static_max_iterations);
   // A pure gradient flow: no Rayleigh term (a dynamic and a quasi-static run
   // of the same swatch relax alike), and the friction anchors held where
   // they are (the flow ends at the same held-anchor equilibrium as a static
   // solve would, and the caller projects them once).
   model_.effects.damping = false;
   options_.project_static_anchors = false;
-  auto restore = [&] {
-    options_.time_step = saved_step;
-    h_current_ = saved_current;
-    time = saved_time;  // pseudo-time: the flow is not part of the run's clock
-    model_.effects.damping = saved_damping;
-    options_.project_static_anchors = saved_projection;
-    options_.newton.max_iterations = saved_iterations;
-    velocity.setZero();
-  };
   double h = h0;
-  try {
-    for (int k = 0; k < steps; ++k, h *= growth) {
-      velocity.setZero();
-      options_.time_step = h;
-      h_current_ = h;
-      const StepStats s = step();
-      total.newton_iterations += s.newton_iterations;
-      total.line_search_steps += s.line_search_steps;
-      total.retries += s.retries;
-      total.residual = s.residual;
-      total.assembly_s += s.assembly_s;
-      total.solve_s += s.solve_s;
-      total.anchors_moved += s.anchors_moved;
-    }
-  } catch (...) {
-    restore();
-    throw;
+  for (int k = 0; k < steps; ++k, h *= growth) {
+    velocity.setZero();
+    options_.time_step = h;
+    h_current_ = h;
+    const StepStats s = step();
+    total.newton_iterations += s.newton_iterations;
+    total.line_search_steps += s.line_search_steps;
+    total.retries += s.retries;
+    total.residual = s.residual;
+    total.assembly_s += s.assembly_s;
+    total.solve_s += s.solve_s;
+    total.anchors_moved += s.anchors_moved;
   }
-  restore();
   total.h = h / growth;
-  total.time = time;
+  total.time = restore.time;
   total.converged = true;
   total.wall_s = seconds_since(t0);
   return total;
