@@ -129,6 +129,10 @@ std::string analytic_jacobian_problem(const FitProblem& pb) {
              to_string(o.kind) + (o.rate ? ", dynamic" : "") +
              (t.effects.friction && t.effects.sliding ? ", friction on" : "") +
              "); analytic sensitivities exist only there; use \"central\"";
+    if (o.compensate)
+      return "target " + t.name +
+             " uses compensate = true: its layout is rebuilt from a patch relaxed with the parameters being "
+             "fitted, which the analytic sensitivities (a fixed layout) leave out; use \"central\"";
   }
   return "";
 }

@@ -875,10 +875,12 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
                         "turns the " + std::to_string(l * 1e3) + " mm between the clamps by more than π; use a "
                         "smaller curvature or a smaller bend_gauge_m");
   }
-  progress(0.0, options.compensate ? "rest-shape compensation" : "mounting");
-  r.spec = protocol_swatch_spec(spec_in, material, options);
-  auto rig = make_rig(r.spec, material, effects, options);
   if (!options.sensitivities.empty()) {
+    // A compensated layout is relaxed with the material: its rest shape
+    // depends on k_b, k_w and Y, which the fixed-layout sensitivities omit.
+    if (options.compensate)
+      throw InputError("analytic sensitivities need a fixed layout (got compensate = true: the layout is rebuilt "
+                       "from a patch relaxed with the material)");
     if (options.kind != ProtocolKind::Tensile || options.rate || (effects.friction && effects.sliding))
       throw InputError("analytic sensitivities need a quasi-static tensile run without friction (got " +
                        to_string(options.kind) + (options.rate ? ", dynamic" : "") +
@@ -888,6 +890,9 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
         throw InputError("analytic sensitivities: unknown energy family \"" + family +
                          "\" (known: bending, wrapping, stretch)");
   }
+  progress(0.0, options.compensate ? "rest-shape compensation" : "mounting");
+  r.spec = protocol_swatch_spec(spec_in, material, options);
+  auto rig = make_rig(r.spec, material, effects, options);
   const double mount_tolerance = options.mount_tolerance_N_per_m > 0
                                      ? options.mount_tolerance_N_per_m
                                      : std::max(1e-3, 2e-3 * options.max_force_N_per_m);

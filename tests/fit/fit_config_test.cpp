@@ -182,6 +182,10 @@ TEST_F(FitConfig, FitOptions) {
                     "[fit]\njacobian = \"analytic\"\n"),
                "fit.jacobian", {"mu", "k_b, k_w, Y"});
   expect_error(base(kb(), target("good.csv"), "[fit]\njacobian = \"forward\"\n"), "fit.jacobian", {"forward"});
+  // A compensated layout depends on the fitted parameters themselves.
+  expect_error(base(kb(), target("good.csv", "effects = \"-friction\"\nset = [\"compensate=true\"]\n"),
+                    "[fit]\njacobian = \"analytic\"\n"),
+               "fit.jacobian", {"compensate", "central"});
   const FitProblem ok =
       load(base(kb(), target("good.csv", "effects = \"-friction\"\n"), "[fit]\njacobian = \"analytic\"\n"));
   EXPECT_EQ(ok.options.jacobian, "analytic");

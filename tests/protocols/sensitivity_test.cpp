@@ -110,6 +110,17 @@ TEST(Sensitivity, RefusedWhereTheDerivativeIsNotTheEquilibriumsOwn) {
   set_protocol_option(o, "protocol=shear");
   o.sensitivities = {"bending"};
   EXPECT_THROW(run_protocol(spec, preset("sweater").material, frictionless(), o), InputError);
+  // A compensated layout is relaxed with the material itself: its rest shape
+  // moves with k_b, which the fixed-layout derivative leaves out. Refused
+  // before the (costly) compensation runs.
+  set_protocol_option(o, "protocol=tensile");
+  set_protocol_option(o, "compensate=true");
+  try {
+    run_protocol(spec, preset("sweater").material, frictionless(), o);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("compensate"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
