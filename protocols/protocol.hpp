@@ -90,7 +90,8 @@ struct ProtocolOptions {
   // Analytic sensitivities of the curve (not a file key; the fitter sets
   // it): energy families whose energy is linear in one material parameter
   // ("bending": k_b, "wrapping": k_w, "stretch": Y). Quasi-static tensile
-  // runs without friction only (run_protocol throws InputError otherwise).
+  // runs without friction or compensate only (run_protocol throws
+  // InputError otherwise).
   std::vector<std::string> sensitivities;
 
   std::string validate() const;               // empty when valid
