@@ -334,24 +334,31 @@ constexpr double kMountFlowGrowth = 1.3;  // per step of the mount's relaxation 
 // along the pull axis until its reaction is zero (the gauge length of a
 // slack-free, unloaded specimen). Sets the reference.
 void mount(Rig& rig, double force_tolerance, const ProtocolProgress& progress) {
-  // The first solve travels far from the layout: report its iterations.
-  if (progress)
-    rig.sim->options().newton.on_iteration = [&progress](int it, double residual) {
-      progress(0.0, "mounting: Newton iteration " + std::to_string(it) + ", residual " + std::to_string(residual));
-    };
-  if (rig.options.mount_flow_steps > 0) {
-    StepStats flow;
-    try {
-      flow = rig.sim->relax_flow(rig.options.mount_flow_steps, rig.options.mount_flow_h0_s, kMountFlowGrowth);
-    } catch (const NumericalError& e) {
-      rig.sim->options().newton.on_iteration = nullptr;
-      throw NumericalError(std::string("mounting the swatch: the relaxation flow from the layout failed: ") + e.what());
+  StepStats st;
+  {
+    // The first solve travels far from the layout: report its iterations
+    // (and the flow's) until this block ends, on every exit.
+    struct Report {
+      Rig& rig;
+      ~Report() { rig.sim->options().newton.on_iteration = nullptr; }
+    } report{rig};
+    if (progress)
+      rig.sim->options().newton.on_iteration = [&progress](int it, double residual) {
+        progress(0.0, "mounting: Newton iteration " + std::to_string(it) + ", residual " + std::to_string(residual));
+      };
+    if (rig.options.mount_flow_steps > 0) {
+      StepStats flow;
+      try {
+        flow = rig.sim->relax_flow(rig.options.mount_flow_steps, rig.options.mount_flow_h0_s, kMountFlowGrowth);
+      } catch (const NumericalError& e) {
+        throw NumericalError(std::string("mounting the swatch: the relaxation flow from the layout failed: ") +
+                             e.what());
+      }
+      rig.newton += flow.newton_iterations;
+      rig.solves += rig.options.mount_flow_steps;
     }
-    rig.newton += flow.newton_iterations;
-    rig.solves += rig.options.mount_flow_steps;
+    st = rig.sim->solve_static();
   }
-  const StepStats st = rig.sim->solve_static();
-  rig.sim->options().newton.on_iteration = nullptr;
   ++rig.solves;
   rig.newton += st.newton_iterations;
   if (!st.converged)
