@@ -118,6 +118,7 @@ const std::vector<Key>& keys() {
       KNITCAL_DOUBLE("max_strain", max_strain),
       KNITCAL_BOOL("unload", unload),
       KNITCAL_BOOL("turn_at_max_strain", turn_at_max_strain),
+      KNITCAL_INT("preconditioning_cycles", preconditioning_cycles),
       KNITCAL_DOUBLE("shear_angle_deg", shear_angle_deg),
       KNITCAL_DOUBLE("pretension_N_per_m", pretension_N_per_m),
       KNITCAL_DOUBLE("max_curvature_per_m", max_curvature_per_m),
@@ -232,6 +233,14 @@ std::string ProtocolOptions::validate() const {
     return "mount_tolerance_N_per_m: must be ≥ 0 (0: automatic) (got " + format_double(mount_tolerance_N_per_m) + ")";
   if (anchor_iterations < 1) return "anchor_iterations: must be ≥ 1 (got " + std::to_string(anchor_iterations) + ")";
   if (rate && !(*rate > 0)) return "rate: must be positive (got " + format_double(*rate) + ")";
+  if (preconditioning_cycles < 0 || preconditioning_cycles > 100)
+    return "preconditioning_cycles: must be in [0, 100] (got " + std::to_string(preconditioning_cycles) + ")";
+  if (preconditioning_cycles > 0 && kind != ProtocolKind::Tensile)
+    return "preconditioning_cycles: only the tensile protocol runs preconditioning cycles (got " +
+           std::to_string(preconditioning_cycles) + " for " + to_string(kind) + ")";
+  if (preconditioning_cycles > 0 && !unload)
+    return "preconditioning_cycles: a preconditioning cycle unloads; set unload = true (got " +
+           std::to_string(preconditioning_cycles) + " with unload = false)";
   if (frames < 0) return "frames: must be ≥ 0 (got " + std::to_string(frames) + ")";
   if (kind == ProtocolKind::Release && rate)
     return "rate: the release protocol loads quasi-statically and recovers dynamically; rate is not used";

@@ -531,9 +531,43 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
   Driver d(rig, stretch_path(rig), 0.0);
   r.curve.x_name = "strain";
   r.curve.y_name = "force_N_per_m";
+  // Preconditioning: the same cycle, loading to F_m and unloading through the
+  // loading strains, kept out of the curve.
+  const int cycles = rig.options.preconditioning_cycles;
+  for (int k = 0; k < cycles; ++k) {
+    // No sensitivities for unrecorded cycles; restored on every way out.
+    struct Hold {
+      std::vector<std::string>& live;
+      std::vector<std::string> kept;
+      ~Hold() { live.swap(kept); }
+    } hold{rig.options.sensitivities, {}};
+    hold.live.swap(hold.kept);
+    ProtocolResult scratch;
+    scratch.options = r.options;
+    scratch.options.frames = 0;
+    const Progress quiet{[&](double f, const std::string& m) {
+      progress((k + f) / (cycles + 1), "preconditioning cycle " + std::to_string(k + 1) + ", " + m);
+    }};
+    const bool reached = load_to_force(rig, d, rig.options.max_force_N_per_m, rig.options.max_strain, scratch,
+                                       quiet, true, rig.options.turn_at_max_strain);
+    r.load_steps += scratch.load_steps;
+    std::string failure = reached ? "" : scratch.stop_reason;
+    const std::vector<double> strains(scratch.curve.x.begin(), scratch.curve.x.end() - (reached ? 1 : 0));
+    for (auto it = strains.rbegin(); failure.empty() && it != strains.rend(); ++it) {
+      if (!d.advance_to(*it)) failure = "unloading stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
+      ++r.load_steps;
+    }
+    if (!failure.empty()) {
+      r.complete = false;
+      r.stop_reason = "preconditioning cycle " + std::to_string(k + 1) + " of " + std::to_string(cycles) + ": " +
+                      failure;
+      return;
+    }
+  }
+  const Progress recorded{[&](double f, const std::string& m) { progress((cycles + f) / (cycles + 1), m); }};
   add_frame(r, rig, "start", 0.0);
   const bool reached = load_to_force(rig, d, rig.options.max_force_N_per_m, rig.options.max_strain, r,
-                                     progress, true, rig.options.turn_at_max_strain);
+                                     recorded, true, rig.options.turn_at_max_strain);
   add_frame(r, rig, "extreme", d.p());
   if (!reached || !rig.options.unload) return;
   // Unload through the loading strains in reverse, back to zero extension.
@@ -547,7 +581,7 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
     }
     ++r.load_steps;
     sample(r, rig, d.p(), rig.reaction(rig.axis), Branch::Unload);
-    progress(0.5 + 0.5 * (1 - d.p() / top), "unloading");
+    recorded(0.5 + 0.5 * (1 - d.p() / top), "unloading");
   }
   add_frame(r, rig, "end", d.p());
 }

@@ -46,6 +46,11 @@ struct ProtocolOptions {
   // before F_m turns the cycle there (complete) instead of stopping it
   // incomplete. The fitter sets it for cycle targets on a fixed strain grid.
   bool turn_at_max_strain = false;
+  // preconditioning_cycles: full load–unload cycles run, unrecorded, before
+  // the recorded one (the lab's conditioning of a specimen): the curve is
+  // then the cycle of a swatch that has settled, starting from whatever force
+  // the last unloading left at zero extension. Tensile only; needs unload.
+  int preconditioning_cycles = 0;
   // Shear.
   double shear_angle_deg = 8.0;               // shear_angle_deg
   double pretension_N_per_m = 9.8;            // pretension_N_per_m (W, normal to the shear)

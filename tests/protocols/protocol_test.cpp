@@ -96,6 +96,28 @@ TEST(Tensile, FrictionMakesTheHysteresis) {
   EXPECT_LT(rt_on, rt_off - 30.0);
 }
 
+// Preconditioning cycles (a lab's conditioning of a specimen) run the same
+// cycle unrecorded first. The first recorded loading then starts where a
+// plain run's unloading ended (the same path, so the same state), and after
+// one cycle the frictionless swatch has settled: its recorded cycle closes on
+// itself, where the plain run's first cycle does not return to its start
+// (the elastic snaps of the README's findings leave it in another state).
+TEST(Tensile, PreconditionedCycleStartsWhereTheFirstEndedAndCloses) {
+  const ProtocolResult& plain = tensile_frictionless();
+  std::vector<std::string> sets = kTensile;
+  sets.push_back("preconditioning_cycles=1");
+  const ProtocolResult pre = run("garter", 6, 6, sets, "-friction");
+  ASSERT_TRUE(plain.complete && pre.complete) << pre.stop_reason;
+  const Curve pl = plain.curve.select(Branch::Load), pu = plain.curve.select(Branch::Unload);
+  const Curve ql = pre.curve.select(Branch::Load), qu = pre.curve.select(Branch::Unload);
+  const double fm = 5.0;
+  std::printf("  force at zero strain, N/m: plain %.5f → %.5f; preconditioned %.5f → %.5f; RT %.2f %% → %.2f %%\n",
+              pl.y.front(), pu.y.back(), ql.y.front(), qu.y.back(), kes(plain, "RT"), kes(pre, "RT"));
+  EXPECT_NEAR(ql.y.front(), pu.y.back(), 1e-3 * fm) << "preconditioning did not run the plain cycle";
+  EXPECT_NEAR(qu.y.back(), ql.y.front(), 1e-3 * fm) << "the preconditioned cycle does not close";
+  EXPECT_GT(pre.load_steps, 2 * plain.load_steps - 2) << "the preconditioning cycle's steps are not counted";
+}
+
 // Shear of garter is odd-symmetric: F(−φ) ≈ −F(φ) (measured within 6 % of
 // the peak without friction).
 TEST(Shear, GarterIsOddSymmetric) {
@@ -329,6 +351,15 @@ TEST(ProtocolErrors, BadOptionsNameTheKey) {
   EXPECT_NE(message("mount_flow_steps=-1").find("mount_flow_steps"), std::string::npos);
   EXPECT_NE(message("mount_flow_h0_s=0").find("mount_flow_h0_s"), std::string::npos);
   EXPECT_NE(message("mount_flow_h0_s=inf").find("mount_flow_h0_s"), std::string::npos);
+  EXPECT_NE(message("preconditioning_cycles=-1").find("preconditioning_cycles"), std::string::npos);
+  // Preconditioning is a tensile cycle: not for shear, not without unloading.
+  for (const std::string& other : {std::string("protocol=shear"), std::string("unload=false")}) {
+    ProtocolOptions p;
+    set_protocol_option(p, "preconditioning_cycles=2");
+    set_protocol_option(p, other);
+    const std::string why = p.validate();
+    EXPECT_NE(why.find("preconditioning_cycles"), std::string::npos) << other << ": " << why;
+  }
 }
 
 TEST(ProtocolErrors, CurvatureOutOfRangeForTheSwatch) {
