@@ -119,7 +119,9 @@ void register_run(CLI::App& app) {
       }
       if (!r.complete) {
         std::fprintf(stderr, "knitcal: run %s incomplete: %s%s\n", run->protocol.c_str(), r.stop_reason.c_str(),
-                     run->output.empty() ? "" : " (the partial curve is in the output, marked incomplete)");
+                     run->output.empty()  ? ""
+                     : r.curve.empty()    ? " (it stopped before the first sample: the output has no curve, only the stop reason)"
+                                          : " (the partial curve is in the output, marked incomplete)");
         return 4;
       }
       return 0;

@@ -238,9 +238,6 @@ std::string ProtocolOptions::validate() const {
   if (preconditioning_cycles > 0 && kind != ProtocolKind::Tensile)
     return "preconditioning_cycles: only the tensile protocol runs preconditioning cycles (got " +
            std::to_string(preconditioning_cycles) + " for " + to_string(kind) + ")";
-  if (preconditioning_cycles > 0 && !unload)
-    return "preconditioning_cycles: a preconditioning cycle unloads; set unload = true (got " +
-           std::to_string(preconditioning_cycles) + " with unload = false)";
   if (frames < 0) return "frames: must be ≥ 0 (got " + std::to_string(frames) + ")";
   if (kind == ProtocolKind::Release && rate)
     return "rate: the release protocol loads quasi-statically and recovers dynamically; rate is not used";

@@ -553,9 +553,11 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
     r.load_steps += scratch.load_steps;
     std::string failure = reached ? "" : scratch.stop_reason;
     const std::vector<double> strains(scratch.curve.x.begin(), scratch.curve.x.end() - (reached ? 1 : 0));
+    const double top = d.p();
     for (auto it = strains.rbegin(); failure.empty() && it != strains.rend(); ++it) {
       if (!d.advance_to(*it)) failure = "unloading stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
       ++r.load_steps;
+      quiet(0.5 + 0.5 * (top > 0 ? 1 - d.p() / top : 1.0), "unloading");
     }
     if (!failure.empty()) {
       r.complete = false;

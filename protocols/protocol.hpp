@@ -48,8 +48,11 @@ struct ProtocolOptions {
   bool turn_at_max_strain = false;
   // preconditioning_cycles: full load–unload cycles run, unrecorded, before
   // the recorded one (the lab's conditioning of a specimen): the curve is
-  // then the cycle of a swatch that has settled, starting from whatever force
-  // the last unloading left at zero extension. Tensile only; needs unload.
+  // then the cycle (or, with unload = false, the loading) of a swatch that
+  // has settled, starting from whatever force the last unloading left at zero
+  // extension (in a dynamic run, also from its motion). The "start" frame is
+  // that state. Tensile only. A cycle that fails leaves the run incomplete
+  // with no curve.
   int preconditioning_cycles = 0;
   // Shear.
   double shear_angle_deg = 8.0;               // shear_angle_deg

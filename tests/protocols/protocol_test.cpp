@@ -113,9 +113,13 @@ TEST(Tensile, PreconditionedCycleStartsWhereTheFirstEndedAndCloses) {
   const double fm = 5.0;
   std::printf("  force at zero strain, N/m: plain %.5f → %.5f; preconditioned %.5f → %.5f; RT %.2f %% → %.2f %%\n",
               pl.y.front(), pu.y.back(), ql.y.front(), qu.y.back(), kes(plain, "RT"), kes(pre, "RT"));
+  EXPECT_GT(std::abs(pu.y.back() - pl.y.front()), 1e-3 * fm)
+      << "the plain first cycle closes: this case no longer shows what preconditioning changes";
   EXPECT_NEAR(ql.y.front(), pu.y.back(), 1e-3 * fm) << "preconditioning did not run the plain cycle";
   EXPECT_NEAR(qu.y.back(), ql.y.front(), 1e-3 * fm) << "the preconditioned cycle does not close";
-  EXPECT_GT(pre.load_steps, 2 * plain.load_steps - 2) << "the preconditioning cycle's steps are not counted";
+  // Its load steps are the recorded cycle's plus about as many as the plain cycle took.
+  const int recorded_steps = static_cast<int>(ql.size() - 1 + qu.size());
+  EXPECT_NEAR(pre.load_steps - recorded_steps, plain.load_steps, 0.1 * plain.load_steps);
 }
 
 // Shear of garter is odd-symmetric: F(−φ) ≈ −F(φ) (measured within 6 % of
@@ -352,13 +356,16 @@ TEST(ProtocolErrors, BadOptionsNameTheKey) {
   EXPECT_NE(message("mount_flow_h0_s=0").find("mount_flow_h0_s"), std::string::npos);
   EXPECT_NE(message("mount_flow_h0_s=inf").find("mount_flow_h0_s"), std::string::npos);
   EXPECT_NE(message("preconditioning_cycles=-1").find("preconditioning_cycles"), std::string::npos);
-  // Preconditioning is a tensile cycle: not for shear, not without unloading.
-  for (const std::string& other : {std::string("protocol=shear"), std::string("unload=false")}) {
+  EXPECT_NE(message("preconditioning_cycles=101").find("[0, 100]"), std::string::npos);
+  {  // Preconditioning is a tensile cycle: not for shear; loading-only runs may have it.
     ProtocolOptions p;
     set_protocol_option(p, "preconditioning_cycles=2");
-    set_protocol_option(p, other);
+    set_protocol_option(p, "unload=false");
+    EXPECT_EQ(p.validate(), "");
+    set_protocol_option(p, "protocol=shear");
     const std::string why = p.validate();
-    EXPECT_NE(why.find("preconditioning_cycles"), std::string::npos) << other << ": " << why;
+    EXPECT_NE(why.find("preconditioning_cycles"), std::string::npos) << why;
+    EXPECT_NE(why.find("shear"), std::string::npos) << why;
   }
 }
 

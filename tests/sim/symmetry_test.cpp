@@ -1,10 +1,12 @@
-// The model is achiral: a knit stitch has no handedness, and which way a
-// course is traversed carries no energy. Mirroring a swatch across its wale
-// axis (x → 2x₀ − x, column c → wales−1−c, head role k → 3−k, every pass
-// traversed the other way: s → S − s) maps the swatch onto itself, so it must
-// map every configuration to one with the same energy in every term and a
-// mirrored gradient. A relaxed garter that twists (README, open findings) is
-// therefore a broken symmetry, not a handedness built into the terms.
+// The model has the mirror symmetry of a knit: a plain knit stitch is its
+// own mirror image across the wale axis once its course is traversed the
+// other way, and which way a course is traversed carries no energy.
+// Mirroring a swatch across its wale axis (x → 2x₀ − x, column c →
+// wales−1−c, head role k → 3−k, every pass traversed the other way:
+// s → S − s) maps the swatch onto itself, so it must map every configuration
+// to one with the same energy in every term and a mirrored gradient. A
+// relaxed garter that twists (README, open findings) is therefore a broken
+// symmetry, not a handedness built into the terms.
 #include <gtest/gtest.h>
 
 #include <cstdio>
