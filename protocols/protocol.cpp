@@ -527,6 +527,22 @@ double mean_sliding(const Rig& rig, const Eigen::VectorXd& from) {
 
 // ---- protocols ------------------------------------------------------------
 
+// Unloads from the top of `loading` (a loading branch that reached its
+// target) back through its strains in reverse to zero extension, counting
+// the steps in r and sampling each on the unload branch when `record`.
+// Returns why it stopped, or "" when it got back.
+std::string unload_through_loading(Rig& rig, Driver& d, const Curve& loading, ProtocolResult& r,
+                                   const Progress& progress, bool record) {
+  const double top = d.p();
+  for (size_t i = loading.size() - 1; i-- > 0;) {
+    if (!d.advance_to(loading.x[i])) return "unloading stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
+    ++r.load_steps;
+    if (record) sample(r, rig, d.p(), rig.reaction(rig.axis), Branch::Unload);
+    progress(0.5 + 0.5 * (top > 0 ? 1 - d.p() / top : 1.0), "unloading");
+  }
+  return "";
+}
+
 void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
   Driver d(rig, stretch_path(rig), 0.0);
   r.curve.x_name = "strain";
@@ -551,14 +567,8 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
     const bool reached = load_to_force(rig, d, rig.options.max_force_N_per_m, rig.options.max_strain, scratch,
                                        quiet, true, rig.options.turn_at_max_strain);
     r.load_steps += scratch.load_steps;
-    std::string failure = reached ? "" : scratch.stop_reason;
-    const std::vector<double> strains(scratch.curve.x.begin(), scratch.curve.x.end() - (reached ? 1 : 0));
-    const double top = d.p();
-    for (auto it = strains.rbegin(); failure.empty() && it != strains.rend(); ++it) {
-      if (!d.advance_to(*it)) failure = "unloading stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
-      ++r.load_steps;
-      quiet(0.5 + 0.5 * (top > 0 ? 1 - d.p() / top : 1.0), "unloading");
-    }
+    const std::string failure =
+        reached ? unload_through_loading(rig, d, scratch.curve, r, quiet, false) : scratch.stop_reason;
     if (!failure.empty()) {
       r.complete = false;
       r.stop_reason = "preconditioning cycle " + std::to_string(k + 1) + " of " + std::to_string(cycles) + ": " +
@@ -572,18 +582,10 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
                                      recorded, true, rig.options.turn_at_max_strain);
   add_frame(r, rig, "extreme", d.p());
   if (!reached || !rig.options.unload) return;
-  // Unload through the loading strains in reverse, back to zero extension.
-  std::vector<double> strains(r.curve.x.begin(), r.curve.x.end() - 1);
-  const double top = d.p();
-  for (auto it = strains.rbegin(); it != strains.rend(); ++it) {
-    if (!d.advance_to(*it)) {
-      r.complete = false;
-      r.stop_reason = "unloading stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
-      break;
-    }
-    ++r.load_steps;
-    sample(r, rig, d.p(), rig.reaction(rig.axis), Branch::Unload);
-    recorded(0.5 + 0.5 * (1 - d.p() / top), "unloading");
+  const Curve loading = r.curve;
+  if (const std::string failure = unload_through_loading(rig, d, loading, r, recorded, true); !failure.empty()) {
+    r.complete = false;
+    r.stop_reason = failure;
   }
   add_frame(r, rig, "end", d.p());
 }
