@@ -358,7 +358,7 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     if (!fn->is_table()) throw ConfigError(source, "fit", render(*fn), "must be a table");
     TableReader r(*fn->as_table(), source, "fit");
     r.reject_unknown({"loss", "loss_scale", "max_iterations", "jacobian", "lm_damping", "tolerance", "fd_step",
-                     "threads", "edm_tolerance"});
+                     "threads", "edm_tolerance", "covariance_jacobian"});
     FitOptions& o = pb.options;
     o.loss = r.string("loss").value_or("none");
     if (o.loss != "none" && o.loss != "huber" && o.loss != "cauchy")
@@ -371,6 +371,9 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     o.jacobian = r.string("jacobian").value_or("central");
     if (o.jacobian != "central" && o.jacobian != "analytic")
       r.fail("jacobian", o.jacobian, "must be \"central\" or \"analytic\"");
+    o.covariance_jacobian = r.string("covariance_jacobian").value_or("auto");
+    if (o.covariance_jacobian != "auto" && o.covariance_jacobian != "fit")
+      r.fail("covariance_jacobian", o.covariance_jacobian, "must be \"auto\" or \"fit\"");
     o.lm_damping = r.string("lm_damping").value_or("marquardt");
     if (o.lm_damping != "marquardt" && o.lm_damping != "levenberg")
       r.fail("lm_damping", o.lm_damping, "must be \"marquardt\" or \"levenberg\"");

@@ -111,6 +111,21 @@ bool parameter_affects(const TargetSpec& t, FitParameter p) {
   return true;
 }
 
+std::string analytic_target_problem(const TargetSpec& t) {
+  const ProtocolOptions& o = t.protocol;
+  if (o.kind != ProtocolKind::Tensile || o.rate || t.data != CurveData::Force ||
+      (t.effects.friction && t.effects.sliding))
+    return "target " + t.name + " is not a quasi-static tensile force curve without friction (" +
+           to_string(o.kind) + (o.rate ? ", dynamic" : "") +
+           (t.effects.friction && t.effects.sliding ? ", friction on" : "") +
+           "); analytic sensitivities exist only there; use \"central\"";
+  if (o.compensate)
+    return "target " + t.name +
+           " uses compensate = true: its layout is rebuilt from a patch relaxed with the parameters being "
+           "fitted, which the analytic sensitivities (a fixed layout) leave out; use \"central\"";
+  return "";
+}
+
 std::string analytic_jacobian_problem(const FitProblem& pb) {
   for (const TargetSpec& t : pb.targets) {
     bool any = false;
@@ -122,17 +137,7 @@ std::string analytic_jacobian_problem(const FitProblem& pb) {
                " but is not an energy-linear parameter (analytic: k_b, k_w, Y); use \"central\"";
     }
     if (!any) continue;
-    const ProtocolOptions& o = t.protocol;
-    if (o.kind != ProtocolKind::Tensile || o.rate || t.data != CurveData::Force ||
-        (t.effects.friction && t.effects.sliding))
-      return "target " + t.name + " is not a quasi-static tensile force curve without friction (" +
-             to_string(o.kind) + (o.rate ? ", dynamic" : "") +
-             (t.effects.friction && t.effects.sliding ? ", friction on" : "") +
-             "); analytic sensitivities exist only there; use \"central\"";
-    if (o.compensate)
-      return "target " + t.name +
-             " uses compensate = true: its layout is rebuilt from a patch relaxed with the parameters being "
-             "fitted, which the analytic sensitivities (a fixed layout) leave out; use \"central\"";
+    if (std::string why = analytic_target_problem(t); !why.empty()) return why;
   }
   return "";
 }
@@ -257,6 +262,81 @@ class Evaluator {
     // that jumps between equilibria within the step gives O(1).
     std::vector<double> roughness;
   };
+
+  // Replaces, in the cached entry at θ (which must hold a Jacobian), every
+  // block (target, parameter) that analytic sensitivities can give: the
+  // target admits them (analytic_target_problem) and the parameter is
+  // energy-linear. One run per such target, with the sensitivities. Returns,
+  // per parameter, where its column now comes from: "analytic", "central",
+  // "analytic+central" or "none" (it enters no target). `mismatch` gets the
+  // largest difference between those runs' residuals and the cached ones
+  // (0 when the runs retrace the cached curves).
+  std::vector<std::string> refine_with_analytic(const std::vector<double>& theta, double& mismatch) {
+    const int p = static_cast<int>(pb_.parameters.size());
+    const int T = static_cast<int>(pb_.targets.size());
+    std::vector<int> analytic(p, 0), central(p, 0);
+    std::vector<Job> jobs;
+    std::vector<std::vector<int>> columns;  // per job: parameter j → sensitivity column (−1: none)
+    const Material m = material_at(pb_, theta);
+    for (int t = 0; t < T; ++t) {
+      const bool admits = analytic_target_problem(pb_.targets[t]).empty();
+      Job job{m, t, {}};
+      std::vector<int> col(p, -1);
+      for (int j = 0; j < p; ++j) {
+        if (!parameter_affects(pb_.targets[t], pb_.parameters[j].id)) continue;
+        const std::string family = linear_family(pb_.parameters[j].id);
+        if (admits && !family.empty()) {
+          col[j] = static_cast<int>(job.families.size());
+          job.families.push_back(family);
+        } else {
+          central[j] = 1;
+        }
+      }
+      if (job.families.empty()) continue;
+      jobs.push_back(job);
+      columns.push_back(col);
+    }
+    mismatch = 0;
+    std::shared_ptr<Entry> e = find(theta);
+    if (!jobs.empty() && e && e->J.rows() == m_ && e->r.size() == m_) {
+      const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
+      for (size_t k = 0; k < jobs.size(); ++k) {
+        const int t = jobs[k].target;
+        const TargetSpec& ts = pb_.targets[t];
+        const TargetRun& run = runs[k];
+        // A failed run keeps the central columns.
+        const bool ok = run.complete && run.dy.size() == jobs[k].families.size();
+        for (int j = 0; j < p; ++j) {
+          const int c = columns[k][j];
+          if (c < 0) continue;
+          if (!ok) {
+            central[j] = 1;
+            continue;
+          }
+          analytic[j] = 1;
+          const ParameterSpec& ps = pb_.parameters[j];
+          const double chain = ps.log ? 1.0 : 1.0 / to_natural(ps, theta[j]);
+          for (size_t i = 0; i < ts.x.size(); ++i)
+            e->J(offset_[t] + i, j) = run.dy[c][i] * chain * ts.weight / ts.scale_at(i);
+        }
+        if (ok)
+          for (size_t i = 0; i < ts.x.size(); ++i)
+            mismatch = std::max(mismatch, std::abs((run.y[i] - ts.y[i]) * ts.weight / ts.scale_at(i) -
+                                                   e->r[offset_[t] + i]));
+      }
+    } else {
+      for (const auto& col : columns)
+        for (int j = 0; j < p; ++j)
+          if (col[j] >= 0) central[j] = 1;
+    }
+    std::vector<std::string> source(p);
+    for (int j = 0; j < p; ++j)
+      source[j] = analytic[j] && central[j] ? "analytic+central"
+                  : analytic[j]             ? "analytic"
+                  : central[j]              ? "central"
+                                            : "none";
+    return source;
+  }
 
   // The cached evaluation at θ, or null (runs nothing).
   std::shared_ptr<const Entry> cached(const std::vector<double>& theta) const {
@@ -711,6 +791,31 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   }
   if (so.max_num_iterations == 0) res.message = "no iterations left (max_iterations reached before resuming)";
 
+  // The covariance's Jacobian: central differences of curves that jump
+  // between equilibria within the step measure the jumps, not the slope
+  // (the roughness below), and give stds far too small. Where the targets
+  // admit them, analytic sensitivities at the best point replace those
+  // blocks (covariance_jacobian = "auto"); the fit's own path is unchanged.
+  if (pb.options.jacobian == "analytic" || pb.options.covariance_jacobian == "fit") {
+    for (int j = 0; j < p; ++j) {
+      bool enters = false;
+      for (const TargetSpec& t : pb.targets) enters = enters || parameter_affects(t, pb.parameters[j].id);
+      res.std_jacobian.push_back(enters ? pb.options.jacobian : "none");
+    }
+  } else {
+    double mismatch = 0;
+    res.std_jacobian = ev.refine_with_analytic(theta, mismatch);
+    if (run.log) {
+      std::string line = "fit: covariance Jacobian:";
+      for (int j = 0; j < p; ++j) line += " " + pb.parameters[j].name + " " + res.std_jacobian[j];
+      char tail[160];
+      std::snprintf(tail, sizeof tail,
+                    " (sensitivity runs retrace the best point's residuals to %.2g; EDM with it %.3g)", mismatch,
+                    expected_distance_to_minimum(e->r, e->J));
+      run.log(line + tail);
+    }
+  }
+
   // Covariance of θ: (JᵀJ)⁺ by Ceres' DENSE_SVD (rank-deficient problems
   // survive: near-null directions are dropped), scaled by the residual
   // variance σ² = 2·cost/(m − p) since the residuals are not whitened.
@@ -781,7 +886,8 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
                       ? e->roughness
                       : std::vector<double>(p, std::numeric_limits<double>::quiet_NaN());
   for (int j = 0; j < p; ++j)
-    if (run.log && std::isfinite(res.roughness[j]) && res.roughness[j] > kRoughJacobian)
+    if (run.log && std::isfinite(res.roughness[j]) && res.roughness[j] > kRoughJacobian &&
+        res.std_jacobian[j] != "analytic")
       run.log("fit: warning: " + res.names[j] + "'s one-sided differences at the best point differ by " +
               std::to_string(static_cast<int>(std::lround(100 * res.roughness[j]))) +
               " % of its derivative: the simulated curves jump within the step, so its std is not reliable");

@@ -37,7 +37,10 @@
 //                   lm_damping = "marquardt" | "levenberg" (the step's
 //                   regulariser: diag(JᵀJ), or the identity in the fitted
 //                   coordinates, which keeps weakly determined parameters
-//                   from taking the step), edm_tolerance (1e-2; 0: off)
+//                   from taking the step), edm_tolerance (1e-2; 0: off),
+//                   covariance_jacobian = "auto" | "fit" (with central
+//                   differences: analytic sensitivities for the covariance
+//                   where the targets admit them, or the fit's own Jacobian)
 #include <functional>
 #include <limits>
 #include <optional>
@@ -106,6 +109,11 @@ struct FitOptions {
   // with a robust loss). EDM = (m − p) × the relative cost decrease the
   // step predicts.
   double edm_tolerance = 1e-2;
+  // The Jacobian of the covariance at the best point when jacobian =
+  // "central": "auto" replaces the blocks that analytic sensitivities can
+  // give (energy-linear parameters on targets that admit them) by those;
+  // "fit" keeps the fit's central differences throughout.
+  std::string covariance_jacobian = "auto";
   double fd_step = 1e-2;       // central-difference step: in ln(k) for log parameters, absolute for linear
   int threads = 2;             // concurrent protocol runs
 };
@@ -152,6 +160,9 @@ struct FitResult {
   // analytic Jacobian, a bound, a zero column). Above kRoughJacobian the
   // curves jump within the step and the std is not reliable.
   std::vector<double> roughness;
+  // Per parameter, where its covariance column came from: "analytic",
+  // "central", "analytic+central" (some targets each) or "none".
+  std::vector<std::string> std_jacobian;
   std::vector<std::vector<double>> correlation;          // p × p (NaN rows for undetermined)
   std::vector<FitIteration> history;
   std::vector<TargetFit> targets;
@@ -182,6 +193,9 @@ bool parameter_affects(const TargetSpec& target, FitParameter parameter);
 // that enters a target is energy-linear (k_b, k_w, Y) and every such target
 // is a quasi-static tensile force curve without friction; else the reason.
 std::string analytic_jacobian_problem(const FitProblem& problem);
+// Empty when one target admits analytic sensitivities (a quasi-static
+// tensile force curve without friction, fixed layout); else the reason.
+std::string analytic_target_problem(const TargetSpec& target);
 
 // Expected distance to the minimum of ½‖r‖² in χ² units: ‖J J⁺ r‖² / σ²
 // with σ² = ‖r‖² / (m − p), the decrease the Gauss–Newton step predicts

@@ -64,6 +64,11 @@ void write_fit_result(const std::string& path, const FitProblem& pb, const FitRe
   std::vector<std::int32_t> det(r.determined.begin(), r.determined.end());
   f.write("/fit/determined", det, {p});
   if (r.roughness.size() == r.value.size()) f.write("/fit/jacobian_roughness", r.roughness, {p});
+  {
+    std::string sj;
+    for (size_t j = 0; j < r.std_jacobian.size(); ++j) sj += (j ? "," : "") + r.std_jacobian[j];
+    f.attr("/fit", "std_jacobian", sj);
+  }
   std::vector<double> corr;
   for (const auto& row : r.correlation) corr.insert(corr.end(), row.begin(), row.end());
   f.write("/fit/correlation", corr, {p, p});
@@ -122,7 +127,8 @@ std::string fit_json(const FitResult& r) {
     o << (j ? ", " : "") << json_string(r.names[j]) << ": {\"value\": " << json_number(r.value[j])
       << ", \"std\": " << json_number(r.std[j]) << ", \"start\": " << json_number(r.start[j])
       << ", \"determined\": " << (r.determined[j] ? "true" : "false") << ", \"jacobian_roughness\": "
-      << json_number(j < r.roughness.size() ? r.roughness[j] : std::numeric_limits<double>::quiet_NaN()) << "}";
+      << json_number(j < r.roughness.size() ? r.roughness[j] : std::numeric_limits<double>::quiet_NaN())
+      << ", \"std_jacobian\": " << json_string(j < r.std_jacobian.size() ? r.std_jacobian[j] : "") << "}";
   o << "}, \"targets\": {";
   for (size_t t = 0; t < r.targets.size(); ++t)
     o << (t ? ", " : "") << json_string(r.targets[t].name) << ": {\"rms\": " << json_number(r.targets[t].rms)

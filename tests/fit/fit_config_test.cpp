@@ -200,6 +200,11 @@ TEST_F(FitConfig, FitOptions) {
   EXPECT_EQ(load(base(kb(), target("good.csv"), "[fit]\nedm_tolerance = 0\n")).options.edm_tolerance, 0.0);
   expect_error(base(kb(), target("good.csv"), "[fit]\nedm_tolerance = -0.1\n"), "fit.edm_tolerance", {"-0.1"});
   expect_error(base(kb(), target("good.csv"), "[fit]\nedm_tolerance = 1.5\n"), "fit.edm_tolerance", {"1.5"});
+  EXPECT_EQ(ok.options.covariance_jacobian, "auto");
+  EXPECT_EQ(load(base(kb(), target("good.csv"), "[fit]\ncovariance_jacobian = \"fit\"\n")).options.covariance_jacobian,
+            "fit");
+  expect_error(base(kb(), target("good.csv"), "[fit]\ncovariance_jacobian = \"analytic\"\n"),
+               "fit.covariance_jacobian", {"analytic", "auto"});
 }
 
 // The EDM of a linear least-squares problem r(θ) = J θ − y is exact: the

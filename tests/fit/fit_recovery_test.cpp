@@ -233,6 +233,58 @@ TEST(FitRecovery, DampingFromQuasiStaticTargetsIsUndetermined) {
   EXPECT_NEAR(r.value[2], r.start[2], 1e-12 * r.start[2]);
 }
 
+// With central differences the covariance takes its Jacobian blocks from
+// the analytic sensitivities wherever a target admits them
+// (covariance_jacobian = "auto"): a central difference across a jump
+// between equilibria measures the jump, and its std is far too small. At
+// the same point the stds and correlations are then those of the analytic
+// Jacobian; a parameter that also enters a target without sensitivities (a
+// dynamic one) mixes the two sources, and "fit" keeps the central ones.
+TEST(FitRecovery, CovarianceUsesAnalyticSensitivitiesWhereTheTargetsAdmitThem) {
+  FitProblem pb = recovery_problem();
+  pb.parameters[0].start = kTrueKb * 1.02;
+  pb.parameters[1].start = kTrueKw * 0.98;
+  set_parameter(pb.material, FitParameter::BendingStiffness, pb.parameters[0].start);
+  set_parameter(pb.material, FitParameter::WrappingStiffness, pb.parameters[1].start);
+  FitRunOptions once;
+  once.max_iterations = 0;
+  ASSERT_EQ(pb.options.jacobian, "central");
+  ASSERT_EQ(pb.options.covariance_jacobian, "auto");
+  const FitResult a = run_fit(pb, once);
+  FitProblem analytic = pb;
+  analytic.options.jacobian = "analytic";
+  const FitResult b = run_fit(analytic, once);
+  FitProblem own = pb;
+  own.options.covariance_jacobian = "fit";
+  const FitResult c = run_fit(own, once);
+  for (int j = 0; j < 2; ++j) {
+    std::printf("[measured] %s at the start: std %.4g (auto, from %s), %.4g (analytic fit), %.4g (central, "
+                "roughness %.3g)\n",
+                a.names[j].c_str(), a.std[j], a.std_jacobian[j].c_str(), b.std[j], c.std[j], c.roughness[j]);
+    EXPECT_EQ(a.std_jacobian[j], "analytic");
+    EXPECT_EQ(b.std_jacobian[j], "analytic");
+    EXPECT_EQ(c.std_jacobian[j], "central");
+    EXPECT_NEAR(a.value[j], b.value[j], 0);
+    EXPECT_NEAR(a.std[j], b.std[j], 1e-6 * b.std[j]);
+  }
+  EXPECT_NEAR(a.correlation[0][1], b.correlation[0][1], 1e-6);
+  // Recorded in the result file and the JSON summary.
+  const fs::path out = temp("covariance.h5");
+  write_fit_result(out.string(), pb, a, "test");
+  EXPECT_EQ(h5::File::open(out.string()).read_attr_string("/fit", "std_jacobian"), "analytic,analytic");
+  fs::remove(out);
+  EXPECT_NE(fit_json(c).find("\"std_jacobian\": \"central\""), std::string::npos);
+
+  // Quasi-static and dynamic targets: k_b and k_w mix both sources, β only
+  // has central differences.
+  FitProblem dyn = load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery_damping.toml");
+  dyn.targets.pop_back();  // the 10 strain/s pull: one rate is enough here
+  const FitResult d = run_fit(dyn, once);
+  ASSERT_EQ(d.names, (std::vector<std::string>{"k_b", "k_w", "beta"}));
+  EXPECT_EQ(d.std_jacobian, (std::vector<std::string>{"analytic+central", "analytic+central", "central"}));
+  for (int j = 0; j < 3; ++j) EXPECT_TRUE(std::isfinite(d.std[j]) && d.std[j] > 0) << d.names[j];
+}
+
 // A fit cut short by max_iterations and resumed from its checkpoint ends
 // where one uninterrupted fit ends. (One parameter, one target: quick.)
 TEST(FitRecovery, CheckpointAndResumeGiveTheSameAnswer) {
