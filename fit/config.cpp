@@ -244,8 +244,19 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
       if (!headroom && !given.count("turn_at_max_strain")) o.turn_at_max_strain = true;
     }
   }
-  if (o.kind == ProtocolKind::Shear && !given.count("shear_angle_deg")) o.shear_angle_deg = std::abs(xmax);
-  if (o.kind == ProtocolKind::Bend && !given.count("max_curvature_per_m")) o.max_curvature_per_m = std::abs(xmax);
+  // Shear and bend cycle 0 → +max → 0 → −max → 0; with unload = false (the
+  // fit's default) they run the first leg only, so a loading target that
+  // reaches below zero needs the whole cycle.
+  const double xmin = *std::min_element(t.x.begin(), t.x.end());
+  if ((o.kind == ProtocolKind::Shear || o.kind == ProtocolKind::Bend) && t.branch == Branch::Load && xmin < 0) {
+    if (given.count("unload") && !o.unload)
+      r.fail("curve", t.curve_path + " (x down to " + format_double(xmin) + ")",
+             "a " + to_string(o.kind) + " target below zero needs the cycle's negative leg: unload = true");
+    o.unload = true;
+  }
+  const double xabs = std::max(std::abs(xmin), std::abs(xmax));
+  if (o.kind == ProtocolKind::Shear && !given.count("shear_angle_deg")) o.shear_angle_deg = xabs;
+  if (o.kind == ProtocolKind::Bend && !given.count("max_curvature_per_m")) o.max_curvature_per_m = xabs;
   if (t.data == CurveData::Recovery && !given.count("recovery_s")) o.recovery_s = xmax;
   if (const std::string problem = o.validate(); !problem.empty())
     r.fail("protocol." + problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));

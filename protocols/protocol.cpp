@@ -625,7 +625,9 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const double phi = rig.options.shear_angle_deg;
   const int n = rig.options.load_steps;
   const double legs[4][2] = {{0, phi}, {phi, 0}, {0, -phi}, {-phi, 0}};
-  for (int leg = 0; leg < 4; ++leg) {
+  // unload = false: the first loading leg only (what a fit of it needs).
+  const int n_legs = rig.options.unload ? 4 : 1;
+  for (int leg = 0; leg < n_legs; ++leg) {
     const Branch b = (leg % 2 == 0) ? Branch::Load : Branch::Unload;
     for (int i = 1; i <= n; ++i) {
       const double p = legs[leg][0] + (legs[leg][1] - legs[leg][0]) * i / n;
@@ -636,11 +638,11 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
       }
       ++r.load_steps;
       sample(r, rig, p, rig.reaction(rig.trans), b);
-      progress((leg + double(i) / n) / 4, "shear");
+      progress((leg + double(i) / n) / n_legs, "shear");
     }
     if (leg == 0) add_frame(r, rig, "extreme", phi);
   }
-  add_frame(r, rig, "end", 0.0);
+  if (n_legs == 4) add_frame(r, rig, "end", 0.0);
 }
 
 // Bending: the free part between the clamps on an arc of constant
@@ -747,7 +749,8 @@ void run_bend(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const double kmax = rig.options.max_curvature_per_m;
   const int n = rig.options.load_steps;
   const double legs[4][2] = {{0, kmax}, {kmax, 0}, {0, -kmax}, {-kmax, 0}};
-  for (int leg = 0; leg < 4; ++leg) {
+  const int n_legs = rig.options.unload ? 4 : 1;  // as in shear
+  for (int leg = 0; leg < n_legs; ++leg) {
     const Branch b = (leg % 2 == 0) ? Branch::Load : Branch::Unload;
     for (int i = 1; i <= n; ++i) {
       const double k = legs[leg][0] + (legs[leg][1] - legs[leg][0]) * i / n;
@@ -758,11 +761,11 @@ void run_bend(Rig& rig, ProtocolResult& r, const Progress& progress) {
       }
       ++r.load_steps;
       sample(r, rig, k, moment(k), b);
-      progress((leg + double(i) / n) / 4, "bending");
+      progress((leg + double(i) / n) / n_legs, "bending");
     }
     if (leg == 0) add_frame(r, rig, "extreme", kmax);
   }
-  add_frame(r, rig, "end", 0.0);
+  if (n_legs == 4) add_frame(r, rig, "end", 0.0);
 }
 
 void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {

@@ -42,6 +42,7 @@ struct ProtocolOptions {
   double max_force_N_per_m = 49.0;            // max_force_N_per_m (KES sensitive F_m)
   double max_strain = 1.0;                    // max_strain: stop loading here if F_m is not reached
   bool unload = true;                         // unload: return to zero extension after loading
+                                              // (shear, bend: false runs only the first leg, 0 → +max)
   // turn_at_max_strain: a strain-controlled cycle — reaching max_strain
   // before F_m turns the cycle there (complete) instead of stopping it
   // incomplete. The fitter sets it for cycle targets on a fixed strain grid.

@@ -171,6 +171,25 @@ TEST_F(FitConfig, TargetOptions) {
                "targets[0].protocol", {"relax"});
 }
 
+// A shear or bend target's run covers just what the target needs: the first
+// leg (unload = false, the fit's default) for angles from 0 up, the whole
+// ± cycle for a loading curve that reaches below zero; the largest |x| sets
+// the amplitude.
+TEST_F(FitConfig, ShearTargetRunsTheLegsItNeeds) {
+  write("shear_pm.csv", "shear_angle_deg,force_N_per_m\n-6,-3\n-2,-1\n2,1\n4,2.5\n");
+  auto shear = [](const std::string& curve, const std::string& extra = "") {
+    return "[[targets]]\nname = \"s\"\nprotocol = \"shear\"\ncurve = \"" + curve + "\"\n" + extra;
+  };
+  const FitProblem up = load(base(kb(), shear("shear.csv")));
+  EXPECT_FALSE(up.targets[0].protocol.unload);
+  EXPECT_DOUBLE_EQ(up.targets[0].protocol.shear_angle_deg, 4.0);
+  const FitProblem both = load(base(kb(), shear("shear_pm.csv")));
+  EXPECT_TRUE(both.targets[0].protocol.unload);
+  EXPECT_DOUBLE_EQ(both.targets[0].protocol.shear_angle_deg, 6.0);
+  expect_error(base(kb(), shear("shear_pm.csv", "set = [\"unload=false\"]\n")), "targets[0].curve",
+               {"shear_pm.csv", "-6", "unload = true"});
+}
+
 TEST_F(FitConfig, FitOptions) {
   expect_error(base(kb(), target("good.csv"), "[fit]\nloss = \"l1\"\n"), "fit.loss", {"huber", "l1"});
   expect_error(base(kb(), target("good.csv"), "[fit]\nloss_scale = -1\n"), "fit.loss_scale", {"positive"});

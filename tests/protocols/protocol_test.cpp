@@ -146,6 +146,31 @@ TEST(Shear, GarterIsOddSymmetric) {
   std::printf("  G %.4f N/m/deg, 2HG %.4f, 2HG5 %.4f N/m\n", kes(r, "G"), kes(r, "2HG"), kes(r, "2HG5"));
 }
 
+// unload = false runs shear and bending's first leg only (0 → +max, what a
+// fit of the loading curve needs), and that leg is the full cycle's first
+// leg sample for sample: the same path, three legs fewer.
+TEST(Shear, WithoutUnloadRunsTheFirstLegOnly) {
+  for (const char* protocol : {"protocol=shear", "protocol=bend"}) {
+    const std::vector<std::string> sets = {protocol, "load_steps=4", "shear_angle_deg=4"};
+    const ProtocolResult full = run("garter", 4, 4, sets, "-friction");
+    std::vector<std::string> one_leg = sets;
+    one_leg.push_back("unload=false");
+    const ProtocolResult first = run("garter", 4, 4, one_leg, "-friction");
+    ASSERT_TRUE(full.complete && first.complete) << full.stop_reason << first.stop_reason;
+    EXPECT_EQ(full.load_steps - first.load_steps, 3 * 4);  // (shear's pre-tension steps count in both)
+    ASSERT_EQ(first.curve.size(), 5u);
+    double peak = 0;
+    for (double y : full.curve.y) peak = std::max(peak, std::abs(y));
+    for (size_t i = 0; i < first.curve.size(); ++i) {
+      EXPECT_EQ(first.curve.branch[i], Branch::Load);
+      EXPECT_EQ(first.curve.x[i], full.curve.x[i]);
+      EXPECT_NEAR(first.curve.y[i], full.curve.y[i], 1e-9 * peak) << protocol << " sample " << i;
+    }
+    EXPECT_GT(first.curve.x.back(), 0);
+    std::printf("  %s: first leg %.2f s against %.2f s for the cycle\n", protocol, first.wall_s, full.wall_s);
+  }
+}
+
 // Pure bending of garter is odd-symmetric and gives a positive rigidity of
 // the magnitude knits have (KES B ≈ 0.01–0.1 gf·cm²/cm).
 TEST(Bend, GarterIsOddSymmetric) {
