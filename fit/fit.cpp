@@ -185,6 +185,10 @@ TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& 
     const double cmax = *std::max_element(c.x.begin(), c.x.end());
     const double tmax = *std::max_element(t.x.begin(), t.x.end());
     if (cmax < tmax * (1 - 1e-6)) out.complete = false;
+    // A shear or bend cycle that stopped before its negative leg.
+    const double cmin = *std::min_element(c.x.begin(), c.x.end());
+    const double tmin = *std::min_element(t.x.begin(), t.x.end());
+    if (tmin < 0 && cmin > tmin * (1 - 1e-6)) out.complete = false;
   }
   if (!families.empty() && columns.size() != families.size()) columns.assign(families.size(), std::vector<double>(c.size(), 0.0));
   out.y = sample(c, t.x, families.empty() ? nullptr : &columns, families.empty() ? nullptr : &out.dy);
@@ -266,12 +270,15 @@ class Evaluator {
   // Replaces, in the cached entry at θ (which must hold a Jacobian), every
   // block (target, parameter) that analytic sensitivities can give: the
   // target admits them (analytic_target_problem) and the parameter is
-  // energy-linear. One run per such target, with the sensitivities. Returns,
-  // per parameter, where its column now comes from: "analytic", "central",
-  // "analytic+central" or "none" (it enters no target). `mismatch` gets the
-  // largest difference between those runs' residuals and the cached ones
-  // (0 when the runs retrace the cached curves).
-  std::vector<std::string> refine_with_analytic(const std::vector<double>& theta, double& mismatch) {
+  // energy-linear. One run per such target, with the sensitivities. A block
+  // keeps its central differences when its run fails, does not retrace the
+  // cached residuals (another equilibrium branch: its sensitivities would
+  // describe another curve) or gives a non-finite value. Returns, per
+  // parameter, where its column now comes from: "analytic", "central",
+  // "analytic+central" or "none" (it enters no target). `log` (may be
+  // empty) gets one line per target kept central, and a summary.
+  std::vector<std::string> refine_with_analytic(const std::vector<double>& theta,
+                                                const std::function<void(const std::string&)>& log) {
     const int p = static_cast<int>(pb_.parameters.size());
     const int T = static_cast<int>(pb_.targets.size());
     std::vector<int> analytic(p, 0), central(p, 0);
@@ -296,38 +303,56 @@ class Evaluator {
       jobs.push_back(job);
       columns.push_back(col);
     }
-    mismatch = 0;
+    auto say = [&](const std::string& line) {
+      if (log) log(line);
+    };
     std::shared_ptr<Entry> e = find(theta);
+    std::vector<TargetRun> runs;
     if (!jobs.empty() && e && e->J.rows() == m_ && e->r.size() == m_) {
-      const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
-      for (size_t k = 0; k < jobs.size(); ++k) {
-        const int t = jobs[k].target;
-        const TargetSpec& ts = pb_.targets[t];
-        const TargetRun& run = runs[k];
-        // A failed run keeps the central columns.
-        const bool ok = run.complete && run.dy.size() == jobs[k].families.size();
-        for (int j = 0; j < p; ++j) {
-          const int c = columns[k][j];
-          if (c < 0) continue;
-          if (!ok) {
-            central[j] = 1;
-            continue;
-          }
-          analytic[j] = 1;
-          const ParameterSpec& ps = pb_.parameters[j];
-          const double chain = ps.log ? 1.0 : 1.0 / to_natural(ps, theta[j]);
-          for (size_t i = 0; i < ts.x.size(); ++i)
-            e->J(offset_[t] + i, j) = run.dy[c][i] * chain * ts.weight / ts.scale_at(i);
-        }
-        if (ok)
-          for (size_t i = 0; i < ts.x.size(); ++i)
-            mismatch = std::max(mismatch, std::abs((run.y[i] - ts.y[i]) * ts.weight / ts.scale_at(i) -
-                                                   e->r[offset_[t] + i]));
+      try {
+        runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
+      } catch (const std::exception& ex) {
+        say(std::string("fit: covariance: the sensitivity runs failed (") + ex.what() +
+            "); the central differences are kept");
+        runs.clear();
       }
-    } else {
-      for (const auto& col : columns)
+    }
+    for (size_t k = 0; k < jobs.size(); ++k) {
+      const int t = jobs[k].target;
+      const TargetSpec& ts = pb_.targets[t];
+      const int n = static_cast<int>(ts.x.size());
+      std::string why;
+      std::vector<std::pair<int, Eigen::VectorXd>> blocks;
+      if (runs.size() != jobs.size()) {
+        why = "no sensitivity run";
+      } else if (!runs[k].complete || runs[k].dy.size() != jobs[k].families.size()) {
+        why = "its sensitivity run failed or stopped short";
+      } else {
+        const Eigen::VectorXd r = residuals_of(t, runs[k]);
+        const Eigen::VectorXd cached = e->r.segment(offset_[t], n);
+        const double gap = (r - cached).cwiseAbs().maxCoeff();
+        if (!(gap <= 1e-6 * std::max(1.0, cached.cwiseAbs().maxCoeff()))) {
+          char g[32];
+          std::snprintf(g, sizeof g, "%.3g", gap);
+          why = std::string("its sensitivity run does not retrace the best point's curve (residuals differ by ") + g +
+                ")";
+        }
+        for (int j = 0; j < p && why.empty(); ++j)
+          if (columns[k][j] >= 0) {
+            blocks.emplace_back(j, analytic_block(t, j, runs[k].dy[columns[k][j]], theta));
+            if (!blocks.back().second.allFinite()) why = "its sensitivities are not finite";
+          }
+      }
+      if (!why.empty()) {
+        say("fit: covariance: target " + ts.name + " keeps its central differences: " + why);
         for (int j = 0; j < p; ++j)
-          if (col[j] >= 0) central[j] = 1;
+          if (columns[k][j] >= 0) central[j] = 1;
+        continue;
+      }
+      for (const auto& [j, b] : blocks) {
+        e->J.block(offset_[t], j, n, 1) = b;
+        analytic[j] = 1;
+      }
     }
     std::vector<std::string> source(p);
     for (int j = 0; j < p; ++j)
@@ -444,6 +469,26 @@ class Evaluator {
   // Residuals and Jacobian from one run per target at θ, each with the
   // analytic sensitivities of the parameters that enter it (the problem
   // was checked by analytic_jacobian_problem when the file was read).
+  // Target t's scaled residuals from one run.
+  Eigen::VectorXd residuals_of(int t, const TargetRun& run) const {
+    const TargetSpec& ts = pb_.targets[t];
+    Eigen::VectorXd r(ts.x.size());
+    for (size_t i = 0; i < ts.x.size(); ++i) r[i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale_at(i);
+    return r;
+  }
+
+  // Target t's rows of Jacobian column j from a sensitivity column dy
+  // (d y / d ln θ_j at the target's x).
+  Eigen::VectorXd analytic_block(int t, int j, const std::vector<double>& dy, const std::vector<double>& theta) const {
+    const TargetSpec& ts = pb_.targets[t];
+    const ParameterSpec& ps = pb_.parameters[j];
+    // d/dθ of the internal parameter: ln θ, or θ itself for a linear one.
+    const double chain = ps.log ? 1.0 : 1.0 / to_natural(ps, theta[j]);
+    Eigen::VectorXd b(ts.x.size());
+    for (size_t i = 0; i < ts.x.size(); ++i) b[i] = dy[i] * chain * ts.weight / ts.scale_at(i);
+    return b;
+  }
+
   void evaluate_analytic(Entry& e, bool need_r) {
     const int p = static_cast<int>(pb_.parameters.size());
     const int T = static_cast<int>(pb_.targets.size());
@@ -467,18 +512,12 @@ class Evaluator {
     }
     e.J.setZero(m_, p);
     for (int t = 0; t < T; ++t) {
-      const TargetSpec& ts = pb_.targets[t];
       const TargetRun& run = runs[t];
-      for (size_t i = 0; i < ts.x.size(); ++i) {
-        if (need_r) e.r[offset_[t] + i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale_at(i);
-        for (int j = 0; j < p; ++j) {
-          const int c = column_of[t][j];
-          if (c < 0 || run.dy.empty()) continue;
-          // d/dθ of the internal parameter: ln θ, or θ itself for a linear one.
-          const ParameterSpec& ps = pb_.parameters[j];
-          const double chain = ps.log ? 1.0 : 1.0 / to_natural(ps, e.theta[j]);
-          e.J(offset_[t] + i, j) = run.dy[c][i] * chain * ts.weight / ts.scale_at(i);
-        }
+      const int n = static_cast<int>(pb_.targets[t].x.size());
+      if (need_r) e.r.segment(offset_[t], n) = residuals_of(t, run);
+      for (int j = 0; j < p; ++j) {
+        const int c = column_of[t][j];
+        if (c >= 0 && !run.dy.empty()) e.J.block(offset_[t], j, n, 1) = analytic_block(t, j, run.dy[c], e.theta);
       }
       if (need_r) e.complete.push_back(run.complete ? 1 : 0);
     }
@@ -803,15 +842,12 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
       res.std_jacobian.push_back(enters ? pb.options.jacobian : "none");
     }
   } else {
-    double mismatch = 0;
-    res.std_jacobian = ev.refine_with_analytic(theta, mismatch);
+    res.std_jacobian = ev.refine_with_analytic(theta, run.log);
     if (run.log) {
       std::string line = "fit: covariance Jacobian:";
       for (int j = 0; j < p; ++j) line += " " + pb.parameters[j].name + " " + res.std_jacobian[j];
-      char tail[160];
-      std::snprintf(tail, sizeof tail,
-                    " (sensitivity runs retrace the best point's residuals to %.2g; EDM with it %.3g)", mismatch,
-                    expected_distance_to_minimum(e->r, e->J));
+      char tail[96];
+      std::snprintf(tail, sizeof tail, " (EDM with it %.3g)", expected_distance_to_minimum(e->r, e->J));
       run.log(line + tail);
     }
   }

@@ -29,7 +29,9 @@
 //                   (which simulated curve: the protocol curve, or a release
 //                   run's recovery, time_s vs strain), branch = "load"|"unload",
 //                   weight (1), scale = "rms" | "max" | "relative", x_min, x_max (crop),
-//                   force_headroom (4: tensile max_force = headroom · max |y|)
+//                   force_headroom (4: tensile max_force = headroom · max |y|);
+//                   shear and bend run their first leg only (0 → +max |x|)
+//                   unless the target reaches below zero
 //   [fit]           loss = "none"|"huber"|"cauchy", loss_scale, max_iterations,
 //                   jacobian = "central" | "analytic" (implicit-function
 //                   sensitivities: quasi-static tensile targets without
@@ -157,8 +159,11 @@ struct FitResult {
   std::vector<int> determined;
   // Central-difference Jacobian at the best point: max |forward − backward
   // difference| / max |central| per parameter (NaN where not measured:
-  // analytic Jacobian, a bound, a zero column). Above kRoughJacobian the
-  // curves jump within the step and the std is not reliable.
+  // analytic Jacobian, a bound, a zero column), over all of the column's
+  // rows, before the covariance replaces any block (std_jacobian). Above
+  // kRoughJacobian the curves jump within the step, and a std that rests on
+  // those central differences ("central", "analytic+central") is not
+  // reliable.
   std::vector<double> roughness;
   // Per parameter, where its covariance column came from: "analytic",
   // "central", "analytic+central" (some targets each) or "none".

@@ -188,6 +188,14 @@ TEST_F(FitConfig, ShearTargetRunsTheLegsItNeeds) {
   EXPECT_DOUBLE_EQ(both.targets[0].protocol.shear_angle_deg, 6.0);
   expect_error(base(kb(), shear("shear_pm.csv", "set = [\"unload=false\"]\n")), "targets[0].curve",
                {"shear_pm.csv", "-6", "unload = true"});
+  // The same for bending; an unloading target needs the return leg anyway.
+  write("bend_pm.csv", "curvature_per_m,moment_N_m_per_m\n-150,-0.001\n-50,-0.0003\n50,0.0003\n100,0.0007\n");
+  const FitProblem bend = load(base(
+      kb(), "[[targets]]\nname = \"b\"\nprotocol = \"bend\"\ncurve = \"bend_pm.csv\"\n"));
+  EXPECT_TRUE(bend.targets[0].protocol.unload);
+  EXPECT_DOUBLE_EQ(bend.targets[0].protocol.max_curvature_per_m, 150.0);
+  write("shear_down.csv", "shear_angle_deg,force_N_per_m,branch\n4,2.5,unload\n2,1,unload\n1,0.5,unload\n");
+  EXPECT_TRUE(load(base(kb(), shear("shear_down.csv", "branch = \"unload\"\n"))).targets[0].protocol.unload);
 }
 
 TEST_F(FitConfig, FitOptions) {

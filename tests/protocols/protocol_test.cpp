@@ -151,7 +151,9 @@ TEST(Shear, GarterIsOddSymmetric) {
 // leg sample for sample: the same path, three legs fewer.
 TEST(Shear, WithoutUnloadRunsTheFirstLegOnly) {
   for (const char* protocol : {"protocol=shear", "protocol=bend"}) {
-    const std::vector<std::string> sets = {protocol, "load_steps=4", "shear_angle_deg=4"};
+    const bool shear = std::string(protocol) == "protocol=shear";
+    const std::vector<std::string> sets = {protocol, "load_steps=4",
+                                           shear ? "shear_angle_deg=6" : "max_curvature_per_m=200"};
     const ProtocolResult full = run("garter", 4, 4, sets, "-friction");
     std::vector<std::string> one_leg = sets;
     one_leg.push_back("unload=false");
@@ -167,7 +169,16 @@ TEST(Shear, WithoutUnloadRunsTheFirstLegOnly) {
       EXPECT_NEAR(first.curve.y[i], full.curve.y[i], 1e-9 * peak) << protocol << " sample " << i;
     }
     EXPECT_GT(first.curve.x.back(), 0);
-    std::printf("  %s: first leg %.2f s against %.2f s for the cycle\n", protocol, first.wall_s, full.wall_s);
+    // Frames: the start and the extreme (no "end" back at zero).
+    ASSERT_EQ(first.frames.size(), 2u);
+    EXPECT_EQ(first.frames[0].label, "start");
+    EXPECT_EQ(first.frames[1].label, "extreme");
+    // KES: the slope from the + side; no hysteresis without the return leg.
+    const double slope = kes(first, shear ? "G" : "B"), width = kes(first, shear ? "2HG" : "2HB");
+    EXPECT_TRUE(std::isfinite(slope) && slope > 0) << slope;
+    EXPECT_TRUE(std::isnan(width)) << width;
+    std::printf("  %s: first leg %.2f s against %.2f s for the cycle; %s %.4g (cycle %.4g)\n", protocol, first.wall_s,
+                full.wall_s, shear ? "G" : "B", slope, kes(full, shear ? "G" : "B"));
   }
 }
 
