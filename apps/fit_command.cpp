@@ -66,8 +66,7 @@ void register_fit(CLI::App& app) {
         for (size_t j = 0; j < r.names.size(); ++j)
           std::printf("  %-6s %.6g ± %.3g  (start %.4g)%s%s\n", r.names[j].c_str(), r.value[j], r.std[j], r.start[j],
                       r.determined[j] ? "" : "  NOT DETERMINED by these targets",
-                      j < r.roughness.size() && r.roughness[j] > kRoughJacobian &&
-                              !(j < r.std_jacobian.size() && r.std_jacobian[j] == "analytic")
+                      j < r.std_reliable.size() && !r.std_reliable[j]
                           ? "  (std unreliable: the curves jump within the difference step)"
                           : "");
         for (const auto& t : r.targets)

@@ -265,6 +265,12 @@ class Evaluator {
     // a bound, or a zero column). A smooth curve gives O(step); a curve
     // that jumps between equilibria within the step gives O(1).
     std::vector<double> roughness;
+    // Per row and column: |forward − backward difference| where the
+    // roughness was measured (zero elsewhere), so that it can be taken again
+    // over the rows that keep their central differences (refine_with_analytic).
+    Eigen::MatrixXd gap;
+    // Rows whose block refine_with_analytic replaced.
+    Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic> analytic_rows;
   };
 
   // Replaces, in the cached entry at θ (which must hold a Jacobian), every
@@ -349,8 +355,10 @@ class Evaluator {
           if (columns[k][j] >= 0) central[j] = 1;
         continue;
       }
+      if (e->analytic_rows.rows() != m_) e->analytic_rows.setConstant(m_, p, false);
       for (const auto& [j, b] : blocks) {
         e->J.block(offset_[t], j, n, 1) = b;
+        e->analytic_rows.block(offset_[t], j, n, 1).setConstant(true);
         analytic[j] = 1;
       }
     }
@@ -445,6 +453,7 @@ class Evaluator {
       // not enter cancel exactly; roughness needs both sides equal (not
       // one-sided at a bound).
       e->roughness.assign(p, std::numeric_limits<double>::quiet_NaN());
+      e->gap.setZero(m_, p);
       const bool have_r = e->r.size() == m_;
       for (int j = 0; j < p; ++j) {
         Eigen::VectorXd a = have_r ? e->r : Eigen::VectorXd::Zero(m_), b = a;
@@ -457,7 +466,8 @@ class Evaluator {
         const double hp = hi[j] - theta[j], hm = theta[j] - lo[j];
         if (!have_r || !(hp > 0 && hm > 0) || std::abs(hp - hm) > 1e-12 * std::max(hp, hm)) continue;
         const double central = e->J.col(j).cwiseAbs().maxCoeff();
-        if (central > 0) e->roughness[j] = ((a - e->r) / hp - (e->r - b) / hm).cwiseAbs().maxCoeff() / central;
+        e->gap.col(j) = ((a - e->r) / hp - (e->r - b) / hm).cwiseAbs();
+        if (central > 0) e->roughness[j] = e->gap.col(j).maxCoeff() / central;
       }
     }
     if (need_r) cache_.push_front(e);  // (a cached entry is at the front already)
@@ -921,12 +931,29 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   res.roughness = e->roughness.size() == static_cast<size_t>(p)
                       ? e->roughness
                       : std::vector<double>(p, std::numeric_limits<double>::quiet_NaN());
-  for (int j = 0; j < p; ++j)
-    if (run.log && std::isfinite(res.roughness[j]) && res.roughness[j] > kRoughJacobian &&
-        res.std_jacobian[j] != "analytic")
+  // The std rests on the rows of the covariance's Jacobian that kept their
+  // central differences: their roughness (the whole column's when the
+  // covariance took no analytic block) decides whether it is reliable.
+  res.std_reliable.assign(p, 1);
+  for (int j = 0; j < p; ++j) {
+    double rough = res.roughness[j];
+    if (std::isfinite(rough) && e->analytic_rows.rows() == m && e->gap.rows() == m) {
+      double g = 0, c = 0;
+      for (int i = 0; i < m; ++i)
+        if (!e->analytic_rows(i, j)) {
+          g = std::max(g, e->gap(i, j));
+          c = std::max(c, std::abs(e->J(i, j)));
+        }
+      rough = c > 0 ? g / c : 0.0;
+    }
+    if (!(std::isfinite(rough) && rough > kRoughJacobian)) continue;
+    res.std_reliable[j] = 0;
+    if (run.log)
       run.log("fit: warning: " + res.names[j] + "'s one-sided differences at the best point differ by " +
-              std::to_string(static_cast<int>(std::lround(100 * res.roughness[j]))) +
-              " % of its derivative: the simulated curves jump within the step, so its std is not reliable");
+              std::to_string(static_cast<int>(std::lround(100 * rough))) +
+              " % of its derivative on the rows its std rests on: the simulated curves jump within the step, "
+              "so its std is not reliable");
+  }
   res.correlation.assign(p, std::vector<double>(p, std::numeric_limits<double>::quiet_NaN()));
   for (int a = 0; a < p; ++a)
     for (int b = 0; b < p; ++b)

@@ -159,15 +159,16 @@ struct FitResult {
   std::vector<int> determined;
   // Central-difference Jacobian at the best point: max |forward − backward
   // difference| / max |central| per parameter (NaN where not measured:
-  // analytic Jacobian, a bound, a zero column), over all of the column's
-  // rows, before the covariance replaces any block (std_jacobian). Above
-  // kRoughJacobian the curves jump within the step, and a std that rests on
-  // those central differences ("central", "analytic+central") is not
-  // reliable.
+  // analytic Jacobian, a bound, a zero column). Above kRoughJacobian the
+  // curves jump within the step.
   std::vector<double> roughness;
   // Per parameter, where its covariance column came from: "analytic",
   // "central", "analytic+central" (some targets each) or "none".
   std::vector<std::string> std_jacobian;
+  // Per parameter: 0 when the rows of the covariance's Jacobian that kept
+  // their central differences are rough (> kRoughJacobian), so the std is
+  // not reliable; 1 otherwise (a wholly analytic column is reliable).
+  std::vector<int> std_reliable;
   std::vector<std::vector<double>> correlation;          // p × p (NaN rows for undetermined)
   std::vector<FitIteration> history;
   std::vector<TargetFit> targets;

@@ -69,6 +69,10 @@ void write_fit_result(const std::string& path, const FitProblem& pb, const FitRe
     for (size_t j = 0; j < r.std_jacobian.size(); ++j) sj += (j ? "," : "") + r.std_jacobian[j];
     f.attr("/fit", "std_jacobian", sj);
   }
+  if (r.std_reliable.size() == r.value.size()) {
+    std::vector<std::int32_t> rel(r.std_reliable.begin(), r.std_reliable.end());
+    f.write("/fit/std_reliable", rel, {p});
+  }
   std::vector<double> corr;
   for (const auto& row : r.correlation) corr.insert(corr.end(), row.begin(), row.end());
   f.write("/fit/correlation", corr, {p, p});
@@ -128,7 +132,8 @@ std::string fit_json(const FitResult& r) {
       << ", \"std\": " << json_number(r.std[j]) << ", \"start\": " << json_number(r.start[j])
       << ", \"determined\": " << (r.determined[j] ? "true" : "false") << ", \"jacobian_roughness\": "
       << json_number(j < r.roughness.size() ? r.roughness[j] : std::numeric_limits<double>::quiet_NaN())
-      << ", \"std_jacobian\": " << json_string(j < r.std_jacobian.size() ? r.std_jacobian[j] : "") << "}";
+      << ", \"std_jacobian\": " << json_string(j < r.std_jacobian.size() ? r.std_jacobian[j] : "")
+      << ", \"std_reliable\": " << (j < r.std_reliable.size() && !r.std_reliable[j] ? "false" : "true") << "}";
   o << "}, \"targets\": {";
   for (size_t t = 0; t < r.targets.size(); ++t)
     o << (t ? ", " : "") << json_string(r.targets[t].name) << ": {\"rms\": " << json_number(r.targets[t].rms)

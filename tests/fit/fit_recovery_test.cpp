@@ -147,7 +147,7 @@ TEST(FitRecovery, DampingFromTwoRates) {
     EXPECT_LT(std::abs(err) / truth[j], limit[j]) << r.names[j];
     EXPECT_TRUE(r.determined[j]) << r.names[j];
     EXPECT_TRUE(std::isfinite(r.std[j]) && r.std[j] > 0) << r.names[j];
-    EXPECT_TRUE(std::abs(err) < 3 * r.std[j] || r.roughness[j] > kRoughJacobian) << r.names[j];
+    EXPECT_TRUE(std::abs(err) < 3 * r.std[j] || !r.std_reliable[j]) << r.names[j];
   }
   for (const auto& t : r.targets) {
     std::printf("[measured] damping: target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(),
@@ -176,7 +176,7 @@ TEST(FitRecovery, FrictionFromACycle) {
                 r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s);
     EXPECT_LT(std::abs(err), 0.03);
     EXPECT_TRUE(r.determined[0]);
-    EXPECT_TRUE(std::abs(err) < 3 * r.std[0] || r.roughness[0] > kRoughJacobian);
+    EXPECT_TRUE(std::abs(err) < 3 * r.std[0] || !r.std_reliable[0]);
     EXPECT_LT(r.targets[0].relative_rms, 0.03);
   }
 }
@@ -267,6 +267,7 @@ TEST(FitRecovery, CovarianceUsesAnalyticSensitivitiesWhereTheTargetsAdmitThem) {
     EXPECT_EQ(a.std_jacobian[j], "analytic");
     EXPECT_EQ(b.std_jacobian[j], "analytic");
     EXPECT_EQ(c.std_jacobian[j], "central");
+    EXPECT_TRUE(a.std_reliable[j]);
     EXPECT_NEAR(a.std[j], b.std[j], 1e-6 * b.std[j]);
   }
   EXPECT_NEAR(a.correlation[0][1], b.correlation[0][1], 1e-6);
@@ -286,6 +287,7 @@ TEST(FitRecovery, CovarianceUsesAnalyticSensitivitiesWhereTheTargetsAdmitThem) {
   EXPECT_EQ(h5::File::open(out.string()).read_attr_string("/fit", "std_jacobian"), "analytic,analytic");
   fs::remove(out);
   EXPECT_NE(fit_json(c).find("\"std_jacobian\": \"central\""), std::string::npos);
+  EXPECT_NE(fit_json(c).find("\"std_reliable\": "), std::string::npos);
 
   // Quasi-static and dynamic targets: k_b and k_w mix both sources, β only
   // has central differences.
