@@ -430,8 +430,8 @@ void fit_section(Builder& b, const FitData& f) {
   }
   md << "## Fit parameters\n\n";
   if (p > 0) {
-    md << "| parameter | units | value | std | relative std | start | lower | upper | determined |\n"
-       << "|---|---|---|---|---|---|---|---|---|\n";
+    md << "| parameter | units | value | std | relative std | start | lower | upper | determined | std from |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|\n";
     for (size_t i = 0; i < p; ++i) {
       auto at = [&](const std::vector<double>& v) { return v.empty() ? kNaN : v[i]; };
       const double value = at(f.value), sd = at(f.std);
@@ -439,7 +439,8 @@ void fit_section(Builder& b, const FitData& f) {
          << num(value, 5) << " | " << num(sd, 3) << " | "
          << (std::isfinite(sd) && value != 0 ? num(std::abs(sd / value), 2) : "—") << " | "
          << num(at(f.start)) << " | " << num(at(f.lower)) << " | " << num(at(f.upper)) << " | "
-         << (f.determined.empty() ? "—" : f.determined[i] ? "yes" : "**no**") << " |\n";
+         << (f.determined.empty() ? "—" : f.determined[i] ? "yes" : "**no**") << " | "
+         << (f.std_jacobian.empty() ? "—" : cell(f.std_jacobian[i])) << (!f.std_reliable.empty() && !f.std_reliable[i] ? " (**unreliable**: rough central differences)" : "") << " |\n";
     }
     md << "\n";
   }

@@ -440,6 +440,12 @@ std::optional<FitData> ResultFile::fit() const {
     const auto d = file_.read_ints("/fit/determined");
     if (d.size() == p) f.determined.assign(d.begin(), d.end());
   }
+  f.std_jacobian = split_list(attr_string("/fit", "std_jacobian").value_or(""));
+  if (f.std_jacobian.size() != p) f.std_jacobian.clear();
+  if (file_.exists("/fit/std_reliable")) {
+    const auto d = file_.read_ints("/fit/std_reliable");
+    if (d.size() == p) f.std_reliable.assign(d.begin(), d.end());
+  }
   f.iteration = doubles_if("/history/iteration");  // int32 in the file: HDF5 converts
   f.cost = doubles_if("/history/cost");
   f.wall_s = doubles_if("/history/wall_s");

@@ -115,6 +115,8 @@ struct FitData {
   std::vector<double> value, std, start, lower, upper;  // each empty or of size p
   std::vector<double> correlation;                      // p × p row-major, or empty
   std::vector<int> determined;                          // p (1 determined) or empty
+  std::vector<std::string> std_jacobian;                // p (where each std's column came from) or empty
+  std::vector<int> std_reliable;                        // p (0: the std rests on rough differences) or empty
   std::vector<double> iteration, cost, wall_s;          // /history
   std::vector<FitTarget> targets;
   size_t size() const { return names.size(); }

@@ -240,6 +240,8 @@ inline void write_fit(const std::string& path) {
   f.write("/fit/upper", std::vector<double>{1e-7, 1, 2}, {3});
   f.write("/fit/correlation", std::vector<double>{1, 0.85, -0.2, 0.85, 1, 0.1, -0.2, 0.1, 1}, {3, 3});
   f.write("/fit/determined", std::vector<std::int32_t>{1, 1, 0}, {3});
+  f.attr("/fit", "std_jacobian", std::string("analytic,analytic+central,central"));
+  f.write("/fit/std_reliable", std::vector<std::int32_t>{1, 0, 1}, {3});
   f.create_group("/history");
   std::vector<std::int32_t> it;  // int32, as fit/output.cpp writes it
   std::vector<double> cost, wall;

@@ -133,7 +133,8 @@ TEST(Report, FitTargetsParametersCorrelationCost) {
                      "target_tensile_course.png"});
   const std::string md = read(s.dir + "/report.md");
   EXPECT_NE(md.find("| k_w | N | 0.012 | 0.004 | 0.33 |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| mu | 1 | 0.31 | 0.2 | 0.65 | 0.3 | 0 | 2 | **no** |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| mu | 1 | 0.31 | 0.2 | 0.65 | 0.3 | 0 | 2 | **no** | central |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| yes | analytic+central (**unreliable**: rough central differences) |"), std::string::npos) << md;
   EXPECT_NE(md.find("| converged | yes |"), std::string::npos) << md;
   EXPECT_NE(md.find("| simulations | 96 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| k_b | 1 | 0.85 | -0.2 |"), std::string::npos) << md;  // correlation row
