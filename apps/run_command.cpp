@@ -1,5 +1,5 @@
 // knitcal run PROTOCOL: a swatch lab protocol (tensile, shear, bend,
-// release, relax) to an HDF5 result, a CSV curve and a JSON summary.
+// release, relax, swing) to an HDF5 result, a CSV curve and a JSON summary.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -45,12 +45,12 @@ ProtocolProgress stderr_progress(const std::string& name) {
 }  // namespace
 
 void register_run(CLI::App& app) {
-  auto* cmd = app.add_subcommand("run", "run a swatch protocol: tensile, shear, bend, release or relax");
+  auto* cmd = app.add_subcommand("run", "run a swatch protocol: tensile, shear, bend, release, relax or swing");
   auto flags = std::make_shared<SwatchFlags>();
   auto run = std::make_shared<RunFlags>();
-  cmd->add_option("protocol", run->protocol, "tensile, shear, bend, release or relax")->required();
+  cmd->add_option("protocol", run->protocol, "tensile, shear, bend, release, relax or swing")->required();
   flags->add_to(*cmd);
-  cmd->add_option("--direction", run->direction, "course or wale (tensile, shear, bend, release)");
+  cmd->add_option("--direction", run->direction, "course or wale (tensile, shear, bend, release, swing)");
   cmd->add_option("--config", run->config_file, "protocol TOML file with a [protocol] table");
   cmd->add_option("--set", run->sets, "override a protocol option: key=value (repeatable)");
   cmd->add_option("--rate", run->rate, "run dynamically at this rate (strain/s, deg/s or 1/m/s)");

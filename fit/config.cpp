@@ -44,6 +44,7 @@ std::pair<std::string, std::string> expected_units(ProtocolKind kind, CurveData 
     case ProtocolKind::Release: return {"1", "N/m"};
     case ProtocolKind::Shear: return {"deg", "N/m"};
     case ProtocolKind::Bend: return {"1/m", "N·m/m"};
+    case ProtocolKind::Swing: return {"s", "m"};
     case ProtocolKind::Relax: break;
   }
   return {"", ""};
@@ -258,6 +259,7 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
   if (o.kind == ProtocolKind::Shear && !given.count("shear_angle_deg")) o.shear_angle_deg = xabs;
   if (o.kind == ProtocolKind::Bend && !given.count("max_curvature_per_m")) o.max_curvature_per_m = xabs;
   if (t.data == CurveData::Recovery && !given.count("recovery_s")) o.recovery_s = xmax;
+  if (o.kind == ProtocolKind::Swing && !given.count("swing_s")) o.swing_s = xmax;
   if (const std::string problem = o.validate(); !problem.empty())
     r.fail("protocol." + problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
   return t;

@@ -21,7 +21,8 @@ ProtocolKind parse_protocol(const std::string& name, const std::string& source, 
   if (name == "bend") return ProtocolKind::Bend;
   if (name == "release") return ProtocolKind::Release;
   if (name == "relax") return ProtocolKind::Relax;
-  throw ConfigError(source, key, name, "unknown protocol; known: tensile, shear, bend, release, relax");
+  if (name == "swing") return ProtocolKind::Swing;
+  throw ConfigError(source, key, name, "unknown protocol; known: tensile, shear, bend, release, relax, swing");
 }
 
 std::string to_string(ProtocolKind kind) {
@@ -31,6 +32,7 @@ std::string to_string(ProtocolKind kind) {
     case ProtocolKind::Bend: return "bend";
     case ProtocolKind::Release: return "release";
     case ProtocolKind::Relax: return "relax";
+    case ProtocolKind::Swing: return "swing";
   }
   return "?";
 }
@@ -126,6 +128,8 @@ const std::vector<Key>& keys() {
       KNITCAL_DOUBLE("release_strain", release_strain),
       KNITCAL_DOUBLE("hold_s", hold_s),
       KNITCAL_DOUBLE("recovery_s", recovery_s),
+      KNITCAL_DOUBLE("swing_amplitude_m", swing_amplitude_m),
+      KNITCAL_DOUBLE("swing_s", swing_s),
       KNITCAL_INT("load_steps", load_steps),
       KNITCAL_INT("max_halvings", max_halvings),
       KNITCAL_DOUBLE("tolerance", tolerance),
@@ -239,6 +243,11 @@ std::string ProtocolOptions::validate() const {
     return "preconditioning_cycles: only the tensile protocol runs preconditioning cycles (got " +
            std::to_string(preconditioning_cycles) + " for " + to_string(kind) + ")";
   if (frames < 0) return "frames: must be ≥ 0 (got " + std::to_string(frames) + ")";
+  if (!(swing_amplitude_m > 0 && swing_amplitude_m <= 0.1))
+    return "swing_amplitude_m: must be in (0, 0.1] m (got " + format_double(swing_amplitude_m) + ")";
+  if (!(swing_s > 0)) return "swing_s: must be positive (got " + format_double(swing_s) + ")";
+  if (kind == ProtocolKind::Swing && rate)
+    return "rate: the swing protocol deflects quasi-statically and swings freely; rate is not used";
   if (kind == ProtocolKind::Release && rate)
     return "rate: the release protocol loads quasi-statically and recovers dynamically; rate is not used";
   return kes.validate();
@@ -302,6 +311,9 @@ Effects protocol_effects(const ProtocolOptions& options) {
       break;
     case ProtocolKind::Release:
       break;  // loads statically, recovers dynamically: inertia and damping on
+    case ProtocolKind::Swing:
+      e.gravity = true;  // the swatch hangs and swings under its weight
+      break;
     case ProtocolKind::Tensile:
     case ProtocolKind::Shear:
     case ProtocolKind::Bend:

@@ -857,11 +857,103 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
   r.release = std::move(rel);
 }
 
+// Swing: free decay of a hanging swatch. Clamp B (the +axis end) holds it
+// with gravity along −axis (protocol_material); clamp A (the near, lower
+// end) is let go, the swatch hangs, clamp A is gripped where it came to
+// rest and deflected across the swatch (z) by swing_amplitude_m in
+// load_steps static steps, then let go again with the swatch at rest. The
+// curve is clamp A's mean deflection from the hanging state against time.
+// The motion is nearly rigid (a physical pendulum about clamp B), so it is
+// damped by Rayleigh's α·M and hardly by β·K: the target that determines α.
+void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
+  const Effects& fx = rig.model.effects;
+  if (!fx.inertia)
+    throw ConfigError("--effects", "effects", fx.to_string(), "the swing protocol swings dynamically and needs inertia");
+  if (!fx.gravity || !(rig.model.material.gravity_m_per_s2.norm() > 0))
+    throw ConfigError("--effects", "effects", fx.to_string(),
+                      "the swing protocol hangs the swatch under its weight and needs gravity (and a material "
+                      "gravity_m_per_s2 that is not zero)");
+  Simulator& sim = *rig.sim;
+  auto free_clamp_a = [&] {
+    for (int node : rig.clamp_a)
+      for (int k = 0; k < kNodeStride; ++k)
+        if (rig.model.layout.kind(kNodeStride * node + k) == DofKind::Prescribed)
+          rig.model.layout.release(kNodeStride * node + k);
+    sim.layout_changed();
+    sim.velocity.setZero();
+  };
+  // Hang: clamp A let go, static equilibrium under gravity.
+  free_clamp_a();
+  sim.options().static_max_iterations = 2000;
+  if (!sim.solve_static().converged)
+    throw NumericalError("swing: the swatch hanging from clamp B did not reach a static equilibrium");
+  sim.options().static_max_iterations = rig.options.max_newton;
+  rig.model.layout.prescribe_nodes(rig.clamp_a);
+  sim.layout_changed();
+  rig.set_reference();
+  const Eigen::VectorXd hang = sim.config;
+  const double z0 = rig.mean_axis(rig.clamp_a, hang, 2);
+  add_frame(r, rig, "start", 0.0);
+  // Deflect clamp A across the swatch; the free nodes follow by their
+  // position between the clamps (1 at A, 0 at B).
+  Path path;
+  path.place = [&rig, hang](double p, Eigen::VectorXd& c) {
+    for (int n : rig.clamp_a) {
+      for (int k = 0; k < 3; ++k) c[x_index(n) + k] = hang[x_index(n) + k];
+      c[x_index(n) + 2] += p;
+    }
+  };
+  path.predict = [&rig](double p0, double p1, Eigen::VectorXd& c) {
+    for (int n = 0; n < rig.model.layout.num_nodes(); ++n) c[x_index(n) + 2] += (1 - rig.weight[n]) * (p1 - p0);
+  };
+  Driver d(rig, path, 0.0);
+  const int n = rig.options.load_steps;
+  const double amplitude = rig.options.swing_amplitude_m;
+  for (int i = 1; i <= n; ++i) {
+    if (!d.advance_to(amplitude * i / n)) {
+      r.complete = false;
+      r.stop_reason = "deflection stopped at " + std::to_string(d.p()) + " m: " + d.failure;
+      return;
+    }
+    ++r.load_steps;
+    progress(0.2 * i / n, "deflecting");
+  }
+  add_frame(r, rig, "extreme", amplitude);
+  // Let go, from rest.
+  free_clamp_a();
+  r.curve.x_name = "time_s";
+  r.curve.y_name = "deflection_m";
+  sample(r, rig, 0.0, rig.mean_axis(rig.clamp_a, sim.config, 2) - z0, Branch::Load);
+  const double t_start = sim.time;
+  try {
+    while (sim.time - t_start < rig.options.swing_s - 1e-12) {
+      const double saved = sim.options().time_step;
+      sim.options().time_step = std::min(saved, rig.options.swing_s - (sim.time - t_start));
+      const StepStats s = sim.step();
+      sim.options().time_step = saved;
+      ++rig.solves;
+      rig.newton += s.newton_iterations;
+      sample(r, rig, sim.time - t_start, rig.mean_axis(rig.clamp_a, sim.config, 2) - z0, Branch::Load);
+      progress(0.2 + 0.8 * (sim.time - t_start) / rig.options.swing_s, "swinging");
+    }
+  } catch (const NumericalError& e) {
+    r.complete = false;
+    r.stop_reason = std::string("swing stopped: ") + e.what();
+  }
+  add_frame(r, rig, "end", sim.time - t_start);
+}
+
 }  // namespace
 
 Material protocol_material(const Material& material, const ProtocolOptions& options) {
   Material m = material;
-  if (options.horizontal_rig) m.gravity_m_per_s2 = Vec3(0, 0, -material.gravity_m_per_s2.norm());
+  if (options.kind == ProtocolKind::Swing) {
+    // Hanging from clamp B, at the +axis end: gravity along −axis.
+    const double g = material.gravity_m_per_s2.norm();
+    m.gravity_m_per_s2 = options.direction == Direction::Wale ? Vec3(0, -g, 0) : Vec3(-g, 0, 0);
+  } else if (options.horizontal_rig) {
+    m.gravity_m_per_s2 = Vec3(0, 0, -material.gravity_m_per_s2.norm());
+  }
   return m;
 }
 
@@ -961,6 +1053,7 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
     case ProtocolKind::Shear: run_shear(*rig, r, progress); break;
     case ProtocolKind::Bend: run_bend(*rig, r, progress); break;
     case ProtocolKind::Release: run_release(*rig, r, progress); break;
+    case ProtocolKind::Swing: run_swing(*rig, r, progress); break;
     case ProtocolKind::Relax: break;
   }
   r.newton_iterations = rig->newton;

@@ -26,7 +26,7 @@
 
 namespace knitcal {
 
-enum class ProtocolKind { Tensile, Shear, Bend, Release, Relax };
+enum class ProtocolKind { Tensile, Shear, Bend, Release, Relax, Swing };
 enum class Direction { Course, Wale };  // course: pull along the courses (across the wales)
 
 ProtocolKind parse_protocol(const std::string& name, const std::string& source, const std::string& key);
@@ -65,6 +65,13 @@ struct ProtocolOptions {
   double release_strain = 0.4;                // release_strain: stretch target
   double hold_s = 0.05;                       // hold_s (dynamic hold at the target)
   double recovery_s = 0.5;                    // recovery_s (dynamic, after release)
+  // Swing (free decay of a hanging swatch): gravity along −axis, clamp B
+  // (the far end) holds the swatch; clamp A (the near end, hanging free) is
+  // deflected across the swatch by swing_amplitude_m, held, let go, and its
+  // mean deflection is recorded for swing_s. Rayleigh's α (αM) damps this
+  // nearly rigid motion; β (βK) hardly does.
+  double swing_amplitude_m = 2e-3;            // swing_amplitude_m
+  double swing_s = 0.3;                       // swing_s (dynamic, after letting go)
   // Discretisation.
   int load_steps = 40;                        // load_steps per monotone leg of the path
   int max_halvings = 10;                      // max_halvings: a load step may be halved this many times

@@ -198,6 +198,17 @@ TEST_F(FitConfig, ShearTargetRunsTheLegsItNeeds) {
   EXPECT_TRUE(load(base(kb(), shear("shear_down.csv", "branch = \"unload\"\n"))).targets[0].protocol.unload);
 }
 
+// A swing target is deflection against time; its run lasts the target's span.
+TEST_F(FitConfig, SwingTargetRunsForTheTargetsSpan) {
+  write("swing.csv", "time_s,deflection_m\n0.01,0.004\n0.05,0.003\n0.12,0.002\n");
+  const FitProblem pb = load(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing.csv\"\n"));
+  EXPECT_EQ(pb.targets[0].protocol.kind, ProtocolKind::Swing);
+  EXPECT_DOUBLE_EQ(pb.targets[0].protocol.swing_s, 0.12);
+  EXPECT_TRUE(pb.targets[0].effects.gravity && pb.targets[0].effects.inertia);
+  expect_error(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"good.csv\"\n"),
+               "targets[0].curve", {"swing", "'s'"});
+}
+
 TEST_F(FitConfig, FitOptions) {
   expect_error(base(kb(), target("good.csv"), "[fit]\nloss = \"l1\"\n"), "fit.loss", {"huber", "l1"});
   expect_error(base(kb(), target("good.csv"), "[fit]\nloss_scale = -1\n"), "fit.loss_scale", {"positive"});

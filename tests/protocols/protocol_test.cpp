@@ -221,6 +221,48 @@ TEST(Tensile, RibAcrossTheWalesHasThreeRegimes) {
   EXPECT_GT(g.slopes[2], 2 * g.slopes[1]);
 }
 
+// Swing: a 4 × 12 garter hanging from its top clamp, its bottom deflected
+// across the swatch by 5 mm and let go, decays towards the hanging state,
+// and Rayleigh's α (αM, which damps nearly rigid motion) changes the curve
+// by a few per cent of the amplitude — against ~1e-4 of the curve in the
+// tensile rates (README, Fitting). Without gravity it is refused.
+TEST(Swing, HangingSwatchDecaysAndAlphaShowsInTheCurve) {
+  auto swing = [](double alpha) {
+    ProtocolOptions o;
+    for (const char* s : {"protocol=swing", "load_steps=5", "swing_amplitude_m=0.005", "swing_s=0.3", "frames=0"})
+      set_protocol_option(o, s);
+    Effects e = protocol_effects(o);
+    EXPECT_TRUE(e.gravity && e.inertia && e.damping);
+    e.apply("-friction");
+    Material m = sweater();
+    m.bending_stiffness_N_m2 = 5e-9;
+    m.wrapping_stiffness_N = 0.03;
+    m.rayleigh_alpha_per_s = alpha;
+    return run_protocol(preset_swatch("sweater", "garter", 12, 4), m, e, o);
+  };
+  const ProtocolResult a = swing(10), b = swing(20);
+  ASSERT_TRUE(a.complete && b.complete) << a.stop_reason << b.stop_reason;
+  EXPECT_EQ(a.curve.x_name, "time_s");
+  EXPECT_EQ(a.curve.y_name, "deflection_m");
+  ASSERT_EQ(a.curve.size(), b.curve.size());
+  ASSERT_GT(a.curve.size(), 250u);
+  EXPECT_NEAR(a.curve.y.front(), 0.005, 1e-6);  // let go from the deflected clamp
+  EXPECT_NEAR(a.curve.x.back(), 0.3, 1e-9);
+  EXPECT_LT(a.curve.y.back(), 0.5 * a.curve.y.front());  // decays towards the hanging state
+  double gap = 0;
+  for (size_t i = 0; i < a.curve.size(); ++i) gap = std::max(gap, std::abs(a.curve.y[i] - b.curve.y[i]));
+  std::printf("  swing: deflection %.3f → %.3f mm in 0.3 s; α 10 → 20 1/s changes it by up to %.3f mm (%.1f %% of the "
+              "amplitude)\n",
+              1e3 * a.curve.y.front(), 1e3 * a.curve.y.back(), 1e3 * gap, 100 * gap / 0.005);
+  EXPECT_GT(gap, 0.02 * 0.005);
+
+  ProtocolOptions o;
+  set_protocol_option(o, "protocol=swing");
+  Effects e = protocol_effects(o);
+  e.apply("-gravity");
+  EXPECT_THROW(run_protocol(preset_swatch("sweater", "garter", 6, 4), sweater(), e, o), ConfigError);
+}
+
 // Stretch past sliding onset, release: friction keeps a residual strain;
 // without friction the swatch returns to its free length.
 TEST(Release, FrictionLeavesResidualStrain) {
@@ -392,6 +434,8 @@ TEST(ProtocolErrors, BadOptionsNameTheKey) {
   EXPECT_NE(message("mount_flow_h0_s=0").find("mount_flow_h0_s"), std::string::npos);
   EXPECT_NE(message("mount_flow_h0_s=inf").find("mount_flow_h0_s"), std::string::npos);
   EXPECT_NE(message("preconditioning_cycles=-1").find("preconditioning_cycles"), std::string::npos);
+  EXPECT_NE(message("swing_amplitude_m=-0.001").find("swing_amplitude_m"), std::string::npos);
+  EXPECT_NE(message("swing_s=0").find("swing_s"), std::string::npos);
   EXPECT_NE(message("preconditioning_cycles=101").find("[0, 100]"), std::string::npos);
   {  // Preconditioning is a tensile cycle: not for shear; loading-only runs may have it.
     ProtocolOptions p;
