@@ -147,7 +147,7 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
     }
   }
   if (o.kind == ProtocolKind::Relax)
-    r.fail("protocol", "relax", "the relax protocol has no curve to fit; use tensile, shear, bend or release");
+    r.fail("protocol", "relax", "the relax protocol has no curve to fit; use tensile, shear, bend, release or swing");
 
   const std::string data = r.string("data").value_or(o.kind == ProtocolKind::Release ? "recovery" : "force");
   if (data == "force") t.data = CurveData::Force;
@@ -164,6 +164,11 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
 
   t.effects = protocol_effects(o);
   if (auto e = r.string("effects")) t.effects.apply(*e, source, r.full_key("effects"));
+  if (o.kind == ProtocolKind::Swing) {
+    if (t.branch != Branch::Load) r.fail("branch", branch, "a swing curve has one branch (load)");
+    if (!(t.effects.gravity && t.effects.inertia))
+      r.fail("effects", t.effects.to_string(), "the swing protocol needs gravity and inertia");
+  }
 
   // The curve.
   const auto curve = r.string("curve");

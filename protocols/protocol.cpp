@@ -863,8 +863,11 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
 // rest and deflected across the swatch (z) by swing_amplitude_m in
 // load_steps static steps, then let go again with the swatch at rest. The
 // curve is clamp A's mean deflection from the hanging state against time.
-// The motion is nearly rigid (a physical pendulum about clamp B), so it is
-// damped by Rayleigh's α·M and hardly by β·K: the target that determines α.
+// The motion is mostly a rigid swing about clamp B's grip, so Rayleigh's α·M
+// damps it as well as β·K (the bending it takes and the tension's
+// geometric stiffness): the tensile rates see α at ~1e-4 of the curve, the
+// swing at several per cent, though along one direction with β, which
+// another target (a rate) must pin.
 void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const Effects& fx = rig.model.effects;
   if (!fx.inertia)
@@ -898,6 +901,10 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
   // position between the clamps (1 at A, 0 at B).
   Path path;
   path.place = [&rig, hang](double p, Eigen::VectorXd& c) {
+    // Clamp B stays where it holds the hanging swatch (the prediction below
+    // moves every node, the prescribed ones of B included).
+    for (int n : rig.clamp_b)
+      for (int k = 0; k < 3; ++k) c[x_index(n) + k] = hang[x_index(n) + k];
     for (int n : rig.clamp_a) {
       for (int k = 0; k < 3; ++k) c[x_index(n) + k] = hang[x_index(n) + k];
       c[x_index(n) + 2] += p;
@@ -918,7 +925,7 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
     ++r.load_steps;
     progress(0.2 * i / n, "deflecting");
   }
-  add_frame(r, rig, "extreme", amplitude);
+  add_frame(r, rig, "extreme", 0.0);  // (frames are labelled by the curve's x: time)
   // Let go, from rest.
   free_clamp_a();
   r.curve.x_name = "time_s";
@@ -1033,7 +1040,10 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   progress(0.0, options.compensate ? "rest-shape compensation" : "mounting");
   r.spec = protocol_swatch_spec(spec_in, material, options);
   auto rig = make_rig(r.spec, material, effects, options);
-  const double mount_tolerance = options.mount_tolerance_N_per_m > 0
+  // The swing's reference is the hanging state, and clamp B carries the
+  // swatch's weight: no zero-force search.
+  const double mount_tolerance = options.kind == ProtocolKind::Swing ? std::numeric_limits<double>::infinity()
+                                 : options.mount_tolerance_N_per_m > 0
                                      ? options.mount_tolerance_N_per_m
                                      : std::max(1e-3, 2e-3 * options.max_force_N_per_m);
   mount(*rig, mount_tolerance, progress_fn);

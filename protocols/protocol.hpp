@@ -69,7 +69,8 @@ struct ProtocolOptions {
   // (the far end) holds the swatch; clamp A (the near end, hanging free) is
   // deflected across the swatch by swing_amplitude_m, held, let go, and its
   // mean deflection is recorded for swing_s. Rayleigh's α (αM) damps this
-  // nearly rigid motion; β (βK) hardly does.
+  // mostly rigid motion, and β (βK) the bending it takes. Gravity is on and
+  // along −axis whatever horizontal_rig says.
   double swing_amplitude_m = 2e-3;            // swing_amplitude_m
   double swing_s = 0.3;                       // swing_s (dynamic, after letting go)
   // Discretisation.

@@ -207,6 +207,12 @@ TEST_F(FitConfig, SwingTargetRunsForTheTargetsSpan) {
   EXPECT_TRUE(pb.targets[0].effects.gravity && pb.targets[0].effects.inertia);
   expect_error(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"good.csv\"\n"),
                "targets[0].curve", {"swing", "'s'"});
+  expect_error(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing.csv\"\n"
+                          "effects = \"-gravity\"\n"),
+               "targets[0].effects", {"gravity and inertia"});
+  expect_error(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing.csv\"\n"
+                          "branch = \"unload\"\n"),
+               "targets[0].branch", {"one branch"});
 }
 
 TEST_F(FitConfig, FitOptions) {

@@ -299,6 +299,36 @@ TEST(FitRecovery, CovarianceUsesAnalyticSensitivitiesWhereTheTargetsAdmitThem) {
   for (int j = 0; j < 3; ++j) EXPECT_TRUE(std::isfinite(d.std[j]) && d.std[j] > 0) << d.names[j];
 }
 
+// Both Rayleigh coefficients (data/fits/recovery_alpha.toml): the free
+// decay of a hanging 2 × 16 garter (swing) and its wale pull at 1 strain/s,
+// α and β from 3× off. The swing is damped by α·M as well as β·K (the
+// tensile rates see α at ~1e-4 of the curve), so α is recovered within 10 %
+// and each std covers its error (3σ). Measured: α +4.2 % (1.1σ), β −1.5 %
+// (1.1σ), correlation −0.992, 15 iterations, 120 simulations.
+TEST(FitRecovery, AlphaAndBetaFromASwing) {
+  const FitProblem pb = load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery_alpha.toml");
+  const FitResult r = run_fit(pb);
+  ASSERT_EQ(r.names, (std::vector<std::string>{"alpha", "beta"}));
+  const double truth[2] = {10.0, 0.01};
+  for (int j = 0; j < 2; ++j) {
+    const double err = r.value[j] - truth[j];
+    std::printf("[measured] swing: %s = %.6g (truth %.6g, start %.3g): error %+.2f %%, std %.3g (%.2f %%), "
+                "|error|/std %.2f\n",
+                r.names[j].c_str(), r.value[j], truth[j], r.start[j], 100 * err / truth[j], r.std[j],
+                100 * r.std[j] / truth[j], std::abs(err) / r.std[j]);
+    EXPECT_TRUE(r.determined[j]);
+    EXPECT_LT(std::abs(err) / truth[j], 0.10) << r.names[j];
+    EXPECT_LT(std::abs(err), 3 * r.std[j]) << r.names[j];
+  }
+  std::printf("[measured] swing: correlation %.3f; %d iterations, %d simulations, %.1f s\n", r.correlation[0][1],
+              r.history.empty() ? 0 : r.history.back().iteration, r.simulations, r.wall_s);
+  for (const auto& t : r.targets) {
+    std::printf("[measured] swing: target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(),
+                100 * t.relative_rms);
+    EXPECT_LT(t.relative_rms, 0.03);
+  }
+}
+
 // A fit cut short by max_iterations and resumed from its checkpoint ends
 // where one uninterrupted fit ends. (One parameter, one target: quick.)
 TEST(FitRecovery, CheckpointAndResumeGiveTheSameAnswer) {

@@ -248,7 +248,7 @@ TEST(Swing, HangingSwatchDecaysAndAlphaShowsInTheCurve) {
   ASSERT_GT(a.curve.size(), 250u);
   EXPECT_NEAR(a.curve.y.front(), 0.005, 1e-6);  // let go from the deflected clamp
   EXPECT_NEAR(a.curve.x.back(), 0.3, 1e-9);
-  EXPECT_LT(a.curve.y.back(), 0.5 * a.curve.y.front());  // decays towards the hanging state
+  EXPECT_LT(std::abs(a.curve.y.back()), 0.5 * a.curve.y.front());  // decays towards the hanging state
   double gap = 0;
   for (size_t i = 0; i < a.curve.size(); ++i) gap = std::max(gap, std::abs(a.curve.y[i] - b.curve.y[i]));
   std::printf("  swing: deflection %.3f → %.3f mm in 0.3 s; α 10 → 20 1/s changes it by up to %.3f mm (%.1f %% of the "
