@@ -608,6 +608,9 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const double deg = M_PI / 180;
   Path path;
   path.place = [&rig, base, sep, deg](double p, Eigen::VectorXd& c) {
+    // Clamp A stays where it grips (the prediction below moves every node).
+    for (int n : rig.clamp_a)
+      for (int k = 0; k < 3; ++k) c[x_index(n) + k] = base[x_index(n) + k];
     for (int n : rig.clamp_b) {
       for (int k = 0; k < 3; ++k) c[x_index(n) + k] = base[x_index(n) + k];
       c[x_index(n) + rig.trans] += sep * std::tan(p * deg);
