@@ -90,6 +90,28 @@ struct Rig {
     for (size_t i = 0; i < ps.size(); ++i) ps[i].anchor = a[i];
   }
 
+  // Lets a clamp go (its prescribed DoFs become free, the swatch at rest),
+  // settles the swatch statically and grips the clamp again where it came
+  // to rest; the new state is the reference. `what` names the failure.
+  void settle_with_free(const std::vector<int>& clamp, const std::string& what) {
+    free(clamp);
+    sim->options().static_max_iterations = 2000;
+    if (!sim->solve_static().converged) throw NumericalError(what);
+    sim->options().static_max_iterations = options.max_newton;
+    model.layout.prescribe_nodes(clamp);
+    sim->layout_changed();
+    set_reference();
+  }
+  // Makes a clamp's prescribed DoFs free, with the swatch at rest.
+  void free(const std::vector<int>& clamp) {
+    for (int node : clamp)
+      for (int k = 0; k < kNodeStride; ++k)
+        if (model.layout.kind(kNodeStride * node + k) == DofKind::Prescribed)
+          model.layout.release(kNodeStride * node + k);
+    sim->layout_changed();
+    sim->velocity.setZero();
+  }
+
   // Strain of clamp B relative to the mount.
   double strain_b() const {
     return (mean_axis(clamp_b, sim->config, axis) - mean_axis(clamp_b, mount, axis)) / gauge;
@@ -776,25 +798,11 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
     throw ConfigError("--effects", "effects", rig.model.effects.to_string(),
                       "the release protocol recovers dynamically and needs inertia");
   Simulator& sim = *rig.sim;
-  auto free_clamp_b = [&] {
-    for (int node : rig.clamp_b)
-      for (int k = 0; k < kNodeStride; ++k)
-        if (rig.model.layout.kind(kNodeStride * node + k) == DofKind::Prescribed)
-          rig.model.layout.release(kNodeStride * node + k);
-    sim.layout_changed();
-    sim.velocity.setZero();
-  };
+  auto free_clamp_b = [&] { rig.free(rig.clamp_b); };
   // The reference is the free specimen: clamp B released and the swatch
   // relaxed (a knit is slack over a range of lengths, so "zero force" alone
   // does not fix a length), then clamp B gripped again where it came to rest.
-  free_clamp_b();
-  sim.options().static_max_iterations = 2000;
-  if (!sim.solve_static().converged)
-    throw NumericalError("release: relaxing the specimen with one clamp free did not converge");
-  sim.options().static_max_iterations = rig.options.max_newton;
-  rig.model.layout.prescribe_nodes(rig.clamp_b);
-  sim.layout_changed();
-  rig.set_reference();
+  rig.settle_with_free(rig.clamp_b, "release: relaxing the specimen with one clamp free did not converge");
   Driver d(rig, stretch_path(rig), 0.0);
   r.curve.x_name = "strain";
   r.curve.y_name = "force_N_per_m";
@@ -880,23 +888,8 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
                       "the swing protocol hangs the swatch under its weight and needs gravity (and a material "
                       "gravity_m_per_s2 that is not zero)");
   Simulator& sim = *rig.sim;
-  auto free_clamp_a = [&] {
-    for (int node : rig.clamp_a)
-      for (int k = 0; k < kNodeStride; ++k)
-        if (rig.model.layout.kind(kNodeStride * node + k) == DofKind::Prescribed)
-          rig.model.layout.release(kNodeStride * node + k);
-    sim.layout_changed();
-    sim.velocity.setZero();
-  };
-  // Hang: clamp A let go, static equilibrium under gravity.
-  free_clamp_a();
-  sim.options().static_max_iterations = 2000;
-  if (!sim.solve_static().converged)
-    throw NumericalError("swing: the swatch hanging from clamp B did not reach a static equilibrium");
-  sim.options().static_max_iterations = rig.options.max_newton;
-  rig.model.layout.prescribe_nodes(rig.clamp_a);
-  sim.layout_changed();
-  rig.set_reference();
+  // Hang: clamp A let go, static equilibrium under gravity, gripped there.
+  rig.settle_with_free(rig.clamp_a, "swing: the swatch hanging from clamp B did not reach a static equilibrium");
   const Eigen::VectorXd hang = sim.config;
   const double z0 = rig.mean_axis(rig.clamp_a, hang, 2);
   add_frame(r, rig, "start", 0.0);
@@ -930,7 +923,7 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
   }
   add_frame(r, rig, "extreme", 0.0);  // (frames are labelled by the curve's x: time)
   // Let go, from rest.
-  free_clamp_a();
+  rig.free(rig.clamp_a);
   r.curve.x_name = "time_s";
   r.curve.y_name = "deflection_m";
   sample(r, rig, 0.0, rig.mean_axis(rig.clamp_a, sim.config, 2) - z0, Branch::Load);
