@@ -798,7 +798,6 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
     throw ConfigError("--effects", "effects", rig.model.effects.to_string(),
                       "the release protocol recovers dynamically and needs inertia");
   Simulator& sim = *rig.sim;
-  auto free_clamp_b = [&] { rig.free(rig.clamp_b); };
   // The reference is the free specimen: clamp B released and the swatch
   // relaxed (a knit is slack over a range of lengths, so "zero force" alone
   // does not fix a length), then clamp B gripped again where it came to rest.
@@ -830,7 +829,7 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
   add_frame(r, rig, "extreme", d.p());
   // Release clamp B: its DoFs become free; the state right after release is
   // the static equilibrium with the friction anchors where they were.
-  free_clamp_b();
+  rig.free(rig.clamp_b);
   sim.options().project_static_anchors = false;
   sim.options().static_max_iterations = 2000;
   const StepStats st = sim.solve_static();
