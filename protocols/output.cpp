@@ -33,7 +33,9 @@ void write_curve(h5::File& f, const std::string& group, const Curve& c) {
 }  // namespace
 
 void write_protocol_result(const std::string& path, const ProtocolResult& r, const std::string& command) {
-  const Model model = build_model(build_swatch(r.spec), r.material, r.effects);
+  // The material as simulated: the protocol turns gravity (across a
+  // horizontal rig, along the swatch for a swing).
+  const Model model = build_model(build_swatch(r.spec), protocol_material(r.material, r.options), r.effects);
   h5::File f = h5::File::create(path);
   const std::string config = effective_config_toml(model) + "\n" + protocol_options_toml(r.options);
   write_model(f, model, r.frames.empty() ? model.swatch.config : r.frames.front().config, config);

@@ -12,6 +12,7 @@
 #include "protocols/protocol.hpp"
 #include "sim/configuration.hpp"
 #include "sim/errors.hpp"
+#include "sim/hdf5_io.hpp"
 #include "sim/presets.hpp"
 
 namespace knitcal {
@@ -261,6 +262,34 @@ TEST(Swing, HangingSwatchDecaysAndAlphaShowsInTheCurve) {
   Effects e = protocol_effects(o);
   e.apply("-gravity");
   EXPECT_THROW(run_protocol(preset_swatch("sweater", "garter", 6, 4), sweater(), e, o), ConfigError);
+}
+
+// Swing across the wales (clamps on the first and last wale): the swatch
+// hangs along −x, decays the same way, and the result file records the
+// gravity vector the run simulated (turned along the swatch), not the
+// material's.
+TEST(Swing, CourseDirectionHangsAlongTheCoursesAndRecordsItsGravity) {
+  ProtocolOptions o;
+  for (const char* s : {"protocol=swing", "direction=course", "load_steps=5", "swing_amplitude_m=0.005",
+                        "swing_s=0.3", "frames=0"})
+    set_protocol_option(o, s);
+  Effects e = protocol_effects(o);
+  e.apply("-friction");
+  Material m = sweater();
+  m.gravity_m_per_s2 = Vec3(0, 0, -9.81);
+  const ProtocolResult r = run_protocol(preset_swatch("sweater", "garter", 4, 12), m, e, o);
+  ASSERT_TRUE(r.complete) << r.stop_reason;
+  ASSERT_GT(r.curve.size(), 250u);
+  EXPECT_NEAR(r.curve.y.front(), 0.005, 1e-6);
+  EXPECT_LT(std::abs(r.curve.y.back()), 0.5 * r.curve.y.front());
+  std::printf("  course swing: deflection %.3f → %.3f mm in 0.3 s\n", 1e3 * r.curve.y.front(),
+              1e3 * r.curve.y.back());
+
+  const std::string path = ::testing::TempDir() + "swing_course.h5";
+  write_protocol_result(path, r, "test");
+  const std::string config = h5::File::open(path).read_attr_string("/", "config");
+  std::remove(path.c_str());
+  EXPECT_NE(config.find("gravity_m_per_s2 = [-9.81, 0.0, 0.0]"), std::string::npos) << config;
 }
 
 // Stretch past sliding onset, release: friction keeps a residual strain;
