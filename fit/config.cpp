@@ -265,6 +265,14 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
   if (o.kind == ProtocolKind::Bend && !given.count("max_curvature_per_m")) o.max_curvature_per_m = xabs;
   if (t.data == CurveData::Recovery && !given.count("recovery_s")) o.recovery_s = xmax;
   if (o.kind == ProtocolKind::Swing && !given.count("swing_s")) o.swing_s = xmax;
+  if (o.kind == ProtocolKind::Swing && !given.count("swing_amplitude_m")) {
+    // The let-go deflection is the curve's value at time 0 (with its noise).
+    if (!(b.size() > 0 && std::abs(b.x[0]) <= 1e-12 && b.y[0] > 0))
+      r.fail("set", "swing_amplitude_m",
+             "not given, and the curve has no positive deflection at time_s = 0 to take it from; give "
+             "\"swing_amplitude_m=...\" in set");
+    o.swing_amplitude_m = b.y[0];
+  }
   if (const std::string problem = o.validate(); !problem.empty())
     r.fail("protocol." + problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
   return t;

@@ -198,12 +198,20 @@ TEST_F(FitConfig, ShearTargetRunsTheLegsItNeeds) {
   EXPECT_TRUE(load(base(kb(), shear("shear_down.csv", "branch = \"unload\"\n"))).targets[0].protocol.unload);
 }
 
-// A swing target is deflection against time; its run lasts the target's span.
+// A swing target is deflection against time; its run lasts the target's
+// span and lets go from the curve's deflection at time 0, unless set says.
 TEST_F(FitConfig, SwingTargetRunsForTheTargetsSpan) {
-  write("swing.csv", "time_s,deflection_m\n0.01,0.004\n0.05,0.003\n0.12,0.002\n");
+  write("swing.csv", "time_s,deflection_m\n0,0.005\n0.01,0.004\n0.05,0.003\n0.12,0.002\n");
   const FitProblem pb = load(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing.csv\"\n"));
   EXPECT_EQ(pb.targets[0].protocol.kind, ProtocolKind::Swing);
   EXPECT_DOUBLE_EQ(pb.targets[0].protocol.swing_s, 0.12);
+  EXPECT_DOUBLE_EQ(pb.targets[0].protocol.swing_amplitude_m, 0.005);
+  write("swing_late.csv", "time_s,deflection_m\n0.01,0.004\n0.05,0.003\n0.12,0.002\n");
+  expect_error(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing_late.csv\"\n"),
+               "targets[0].set", {"swing_amplitude_m", "time_s = 0"});
+  const FitProblem given = load(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing_late.csv\"\n"
+                                           "set = [\"swing_amplitude_m=0.006\"]\n"));
+  EXPECT_DOUBLE_EQ(given.targets[0].protocol.swing_amplitude_m, 0.006);
   EXPECT_TRUE(pb.targets[0].effects.gravity && pb.targets[0].effects.inertia);
   expect_error(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"good.csv\"\n"),
                "targets[0].curve", {"swing", "'s'"});
