@@ -144,6 +144,14 @@ const std::vector<Key>& keys() {
           [](const ProtocolOptions& o) { return toml_util::toml_string(o.projection); }},
       KNITCAL_DOUBLE("exact_below", exact_below),
       KNITCAL_INT("max_expansions", max_expansions),
+      Key{"predictor",
+          [](ProtocolOptions& o, const std::string& t, const std::string& src) {
+            const std::string v = unquote(t);
+            if (v != "tangent" && v != "affine")
+              throw ConfigError(src, "predictor", v, "must be \"affine\" or \"tangent\"");
+            o.predictor = v;
+          },
+          [](const ProtocolOptions& o) { return toml_util::toml_string(o.predictor); }},
       KNITCAL_INT("mount_flow_steps", mount_flow_steps),
       KNITCAL_DOUBLE("mount_flow_h0_s", mount_flow_h0_s),
       Key{"rate",

@@ -41,6 +41,7 @@ struct Rig {
   double width = 0;                   // clamp width, m
   std::vector<double> weight;         // per node: position between the clamps (0 at A, 1 at B)
   int solves = 0, newton = 0, failed = 0;
+  int tangent_predictions = 0, affine_predictions = 0;  // predictor = "tangent": used, fell back
   // Analytic sensitivities (options.sensitivities): the exact Hessian's
   // Cholesky factor, whether the mount searched for zero force, and the
   // mount gauge's d X_B / d ln θ per family.
@@ -126,6 +127,28 @@ struct Path {
   std::function<void(double, double, Eigen::VectorXd&)> predict;
 };
 
+// Tangent (first-order continuation) prediction: the prescribed DoFs of
+// `c` move to those of `placed`, d = placed − c on them, and the free DoFs
+// by dq_f = −H_ff⁻¹ (H d)_f, the equilibrium's own first-order motion (H the
+// exact Hessian at c, an equilibrium). False, and `c` unchanged, where H is
+// not positive definite (a snap: no unique tangent) or the solve fails.
+bool tangent_predict(Rig& rig, const Eigen::VectorXd& placed, Eigen::VectorXd& c) {
+  Assembler& a = rig.sim->assembler();
+  const DofLayout& layout = rig.model.layout;
+  a.assemble(c, Need::Hessian, nullptr, false);
+  if (!rig.sensitivity_solver.factorize(a.hessian())) return false;
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(c.size());
+  for (int i = 0; i < layout.full_size(); ++i)
+    if (layout.kind(i) == DofKind::Prescribed) d[i] = placed[i] - c[i];
+  Eigen::VectorXd dq;
+  if (!rig.sensitivity_solver.solve(layout.gather(a.full_hessian_product(c, d)), dq) || !dq.allFinite())
+    return false;
+  Eigen::VectorXd q = layout.gather(c) - dq;
+  c = placed;
+  layout.scatter(q, c);
+  return true;
+}
+
 class Driver {
  public:
   // static_only: quasi-static even in a dynamic protocol (the mount).
@@ -148,8 +171,17 @@ class Driver {
       if (rig_.options.rate && !static_only_) {
         ok = dynamic_move(next);
       } else {
-        if (path_.predict) path_.predict(p_, next, rig_.sim->config);
-        path_.place(next, rig_.sim->config);
+        bool predicted = false;
+        if (rig_.options.predictor == "tangent") {
+          Eigen::VectorXd placed = rig_.sim->config;
+          path_.place(next, placed);
+          predicted = tangent_predict(rig_, placed, rig_.sim->config);
+          ++(predicted ? rig_.tangent_predictions : rig_.affine_predictions);
+        }
+        if (!predicted) {
+          if (path_.predict) path_.predict(p_, next, rig_.sim->config);
+          path_.place(next, rig_.sim->config);
+        }
         const StepStats st = rig_.sim->solve_static();
         ++rig_.solves;
         rig_.newton += st.newton_iterations;

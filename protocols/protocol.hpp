@@ -83,6 +83,14 @@ struct ProtocolOptions {
   std::string projection = "adaptive";        // projection: PSD projection of term Hessians (adaptive, always, never, shifted)
   double exact_below = 1e-2;                  // exact_below: adaptive projection switches to the exact Hessian here
   int max_expansions = 4;                     // max_expansions: static line search doubles an accepted full step up to this often
+  // Load-step warm start (quasi-static): "affine" (the path's guess: every
+  // node moved by its position between the clamps) or "tangent" (the
+  // equilibrium's first-order motion with the clamps, one exact-Hessian
+  // factorisation per step; the affine guess where that Hessian is not
+  // positive definite). Tangent takes a third fewer Newton iterations
+  // without friction, but the path then passes the snaps between
+  // equilibria differently (README, Protocols), so it is not the default.
+  std::string predictor = "affine";
   // mount_flow_steps, mount_flow_h0_s: > 0: the mount relaxes from the
   // layout along an implicit gradient flow (Simulator::relax_flow, h from h0
   // growing 30 % per step; 40 steps reach 36 s) before its static solve. The

@@ -222,6 +222,33 @@ TEST(Tensile, RibAcrossTheWalesHasThreeRegimes) {
   EXPECT_GT(g.slopes[2], 2 * g.slopes[1]);
 }
 
+// predictor = "tangent" warm-starts each load step with the equilibrium's
+// first-order motion. On a small, reversible cycle (one equilibrium branch)
+// it follows the affine predictor's path to within the mount's zero-force
+// tolerance (1e-3 N/m) in fewer Newton iterations; an unknown predictor is
+// refused.
+TEST(Tensile, TangentPredictorFollowsTheSamePathInFewerIterations) {
+  const std::vector<std::string> sets = {"protocol=tensile", "max_force_N_per_m=0.2", "load_steps=10"};
+  std::vector<std::string> tangent_sets = sets;
+  tangent_sets.push_back("predictor=tangent");
+  const ProtocolResult affine = run("garter", 4, 4, sets, "-friction");
+  const ProtocolResult tangent = run("garter", 4, 4, tangent_sets, "-friction");
+  ASSERT_TRUE(affine.complete && tangent.complete);
+  ASSERT_EQ(affine.curve.size(), tangent.curve.size());
+  double dx = 0, dy = 0;
+  for (size_t i = 0; i < affine.curve.size(); ++i) {
+    dx = std::max(dx, std::abs(affine.curve.x[i] - tangent.curve.x[i]));
+    dy = std::max(dy, std::abs(affine.curve.y[i] - tangent.curve.y[i]));
+  }
+  std::printf("  affine %d, tangent %d Newton iterations; curves differ by ≤ %.2g in strain, %.2g N/m\n",
+              affine.newton_iterations, tangent.newton_iterations, dx, dy);
+  EXPECT_LT(dx, 1e-4);
+  EXPECT_LT(dy, 2e-3);
+  EXPECT_LT(tangent.newton_iterations, affine.newton_iterations);
+  ProtocolOptions o;
+  EXPECT_THROW(set_protocol_option(o, "predictor=quadratic"), ConfigError);
+}
+
 // Swing: a 4 × 12 garter hanging from its top clamp, its bottom deflected
 // across the swatch by 5 mm and let go, decays towards the hanging state,
 // and Rayleigh's α (αM, which damps nearly rigid motion) changes the curve
