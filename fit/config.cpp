@@ -266,12 +266,19 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
   if (t.data == CurveData::Recovery && !given.count("recovery_s")) o.recovery_s = xmax;
   if (o.kind == ProtocolKind::Swing && !given.count("swing_s")) o.swing_s = xmax;
   if (o.kind == ProtocolKind::Swing && !given.count("swing_amplitude_m")) {
-    // The let-go deflection is the curve's value at time 0 (with its noise).
-    if (!(b.size() > 0 && std::abs(b.x[0]) <= 1e-12 && b.y[0] > 0))
+    // The let-go deflection is the curve's value at time 0 (with its noise),
+    // whatever x_min and x_max crop.
+    size_t at0 = b.size();
+    for (size_t i = 0; i < b.size() && at0 == b.size(); ++i)
+      if (std::abs(b.x[i]) <= 1e-12) at0 = i;
+    if (at0 == b.size())
       r.fail("set", "swing_amplitude_m",
-             "not given, and the curve has no positive deflection at time_s = 0 to take it from; give "
+             "not given, and the curve has no sample at time_s = 0 to take it from; give "
              "\"swing_amplitude_m=...\" in set");
-    o.swing_amplitude_m = b.y[0];
+    if (!(b.y[at0] > 0 && b.y[at0] <= 0.1))
+      r.fail("curve", t.curve_path + " at time_s = 0, deflection_m = " + format_double(b.y[at0]),
+             "the let-go deflection (the swing's amplitude when set gives none) must be in (0, 0.1] m");
+    o.swing_amplitude_m = b.y[at0];
   }
   if (const std::string problem = o.validate(); !problem.empty())
     r.fail("protocol." + problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));

@@ -41,7 +41,6 @@ struct Rig {
   double width = 0;                   // clamp width, m
   std::vector<double> weight;         // per node: position between the clamps (0 at A, 1 at B)
   int solves = 0, newton = 0, failed = 0;
-  int tangent_predictions = 0, affine_predictions = 0;  // predictor = "tangent": used, fell back
   // Analytic sensitivities (options.sensitivities): the exact Hessian's
   // Cholesky factor, whether the mount searched for zero force, and the
   // mount gauge's d X_B / d ln θ per family.
@@ -171,22 +170,31 @@ class Driver {
       if (rig_.options.rate && !static_only_) {
         ok = dynamic_move(next);
       } else {
-        bool predicted = false;
+        // The tangent guess first (predictor = "tangent"); where it is not
+        // available, or its solve fails (a nearly singular Hessian before a
+        // snap predicts too far), the affine one, before the step is halved.
+        bool tangent = false;
         if (rig_.options.predictor == "tangent") {
           Eigen::VectorXd placed = rig_.sim->config;
           path_.place(next, placed);
-          predicted = tangent_predict(rig_, placed, rig_.sim->config);
-          ++(predicted ? rig_.tangent_predictions : rig_.affine_predictions);
+          tangent = tangent_predict(rig_, placed, rig_.sim->config);
         }
-        if (!predicted) {
-          if (path_.predict) path_.predict(p_, next, rig_.sim->config);
-          path_.place(next, rig_.sim->config);
+        for (int attempt = 0; attempt < 2 && !ok; ++attempt) {
+          if (attempt == 1) {
+            if (!tangent) break;
+            rig_.sim->config = saved;
+            tangent = false;
+          }
+          if (!tangent) {
+            if (path_.predict) path_.predict(p_, next, rig_.sim->config);
+            path_.place(next, rig_.sim->config);
+          }
+          const StepStats st = rig_.sim->solve_static();
+          ++rig_.solves;
+          rig_.newton += st.newton_iterations;
+          ok = st.converged && rig_.sim->config.allFinite();
+          if (!ok) failure = "static solve did not converge (residual " + std::to_string(st.residual) + ")";
         }
-        const StepStats st = rig_.sim->solve_static();
-        ++rig_.solves;
-        rig_.newton += st.newton_iterations;
-        ok = st.converged && rig_.sim->config.allFinite();
-        if (!ok) failure = "static solve did not converge (residual " + std::to_string(st.residual) + ")";
       }
       if (ok) {
         p_ = next;
@@ -981,6 +989,7 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
 
 Material protocol_material(const Material& material, const ProtocolOptions& options) {
   Material m = material;
+  if (options.kind == ProtocolKind::Relax) return m;  // no rig: the free patch, gravity off
   if (options.kind == ProtocolKind::Swing) {
     // Hanging from clamp B, at the +axis end: gravity along −axis.
     const double g = material.gravity_m_per_s2.norm();

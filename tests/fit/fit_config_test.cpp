@@ -212,6 +212,14 @@ TEST_F(FitConfig, SwingTargetRunsForTheTargetsSpan) {
   const FitProblem given = load(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing_late.csv\"\n"
                                            "set = [\"swing_amplitude_m=0.006\"]\n"));
   EXPECT_DOUBLE_EQ(given.targets[0].protocol.swing_amplitude_m, 0.006);
+  // A trigger before time 0, cropped away: the amplitude is still the sample at 0.
+  write("swing_pre.csv", "time_s,deflection_m\n-0.01,0.005\n0,0.0049\n0.02,0.004\n0.05,0.003\n0.12,0.002\n");
+  const FitProblem pre = load(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing_pre.csv\"\n"
+                                         "x_min = 0.01\n"));
+  EXPECT_DOUBLE_EQ(pre.targets[0].protocol.swing_amplitude_m, 0.0049);
+  write("swing_neg.csv", "time_s,deflection_m\n0,-0.004\n0.05,0.003\n0.12,0.002\n");
+  expect_error(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"swing_neg.csv\"\n"),
+               "targets[0].curve", {"time_s = 0", "-0.004"});
   EXPECT_TRUE(pb.targets[0].effects.gravity && pb.targets[0].effects.inertia);
   expect_error(base(kb(), "[[targets]]\nname = \"w\"\nprotocol = \"swing\"\ncurve = \"good.csv\"\n"),
                "targets[0].curve", {"swing", "'s'"});

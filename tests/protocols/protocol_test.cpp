@@ -243,7 +243,7 @@ TEST(Tensile, TangentPredictorFollowsTheSamePathInFewerIterations) {
   std::printf("  affine %d, tangent %d Newton iterations; curves differ by ≤ %.2g in strain, %.2g N/m\n",
               affine.newton_iterations, tangent.newton_iterations, dx, dy);
   EXPECT_LT(dx, 1e-4);
-  EXPECT_LT(dy, 2e-3);
+  EXPECT_LT(dy, 1e-3);
   EXPECT_LT(tangent.newton_iterations, affine.newton_iterations);
   ProtocolOptions o;
   EXPECT_THROW(set_protocol_option(o, "predictor=quadratic"), ConfigError);
@@ -298,7 +298,7 @@ TEST(Swing, HangingSwatchDecaysAndAlphaShowsInTheCurve) {
 TEST(Swing, CourseDirectionHangsAlongTheCoursesAndRecordsItsGravity) {
   ProtocolOptions o;
   for (const char* s : {"protocol=swing", "direction=course", "load_steps=5", "swing_amplitude_m=0.005",
-                        "swing_s=0.3", "frames=0"})
+                        "swing_s=0.3", "frames=1"})
     set_protocol_option(o, s);
   Effects e = protocol_effects(o);
   e.apply("-friction");
@@ -309,8 +309,20 @@ TEST(Swing, CourseDirectionHangsAlongTheCoursesAndRecordsItsGravity) {
   ASSERT_GT(r.curve.size(), 250u);
   EXPECT_NEAR(r.curve.y.front(), 0.005, 1e-6);
   EXPECT_LT(std::abs(r.curve.y.back()), 0.5 * r.curve.y.front());
-  std::printf("  course swing: deflection %.3f → %.3f mm in 0.3 s\n", 1e3 * r.curve.y.front(),
-              1e3 * r.curve.y.back());
+  // It hangs in its plane along −x: the hanging state ("start") spans far
+  // more in x than in z (under −z gravity the free end would hang down in z).
+  ASSERT_FALSE(r.frames.empty());
+  ASSERT_EQ(r.frames.front().label, "start");
+  const Eigen::VectorXd& hang = r.frames.front().config;
+  double lo[3] = {1e9, 1e9, 1e9}, hi[3] = {-1e9, -1e9, -1e9};
+  for (int n = 0; n < static_cast<int>(hang.size() / kNodeStride); ++n)
+    for (int d = 0; d < 3; ++d) {
+      lo[d] = std::min(lo[d], hang[kNodeStride * n + d]);
+      hi[d] = std::max(hi[d], hang[kNodeStride * n + d]);
+    }
+  std::printf("  course swing: deflection %.3f → %.3f mm in 0.3 s; hanging extent x %.1f mm, z %.1f mm\n",
+              1e3 * r.curve.y.front(), 1e3 * r.curve.y.back(), 1e3 * (hi[0] - lo[0]), 1e3 * (hi[2] - lo[2]));
+  EXPECT_LT(hi[2] - lo[2], 0.25 * (hi[0] - lo[0]));
 
   const std::string path = ::testing::TempDir() + "swing_course.h5";
   write_protocol_result(path, r, "test");
