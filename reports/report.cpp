@@ -244,12 +244,16 @@ void curve_section(Builder& b, const CurveData& c) {
   md << "## Curve\n\n";
   size_t n_load = 0, n_unload = 0;
   for (int br : c.branch) (br == 1 ? n_unload : n_load)++;
-  md << c.x.size() << " samples: " << n_load << " loading, " << n_unload << " unloading";
+  // A swing is a free decay against time: one branch, not a load cycle.
+  const bool decay = c.x_name == "time_s";
+  if (decay) md << c.x.size() << " samples of the free decay";
+  else md << c.x.size() << " samples: " << n_load << " loading, " << n_unload << " unloading";
   if (!c.complete) md << ". **Incomplete run**: " << cell(c.stop_reason);
   md << ".\n\n";
   if (c.x.empty()) return;
   const auto regimes = b.rf.regimes();
-  b.figure("curve", "curve: loading and unloading branches", 900, 600, [&](GnuplotFigure& fig) {
+  b.figure("curve", decay ? "curve: free decay against time" : "curve: loading and unloading branches", 900, 600,
+           [&](GnuplotFigure& fig) {
     Range xr, yr;
     xr.add(c.x);
     yr.add(c.y);
@@ -266,7 +270,8 @@ void curve_section(Builder& b, const CurveData& c) {
     std::vector<std::string> plots;
     if (n_load > 0)
       plots.push_back(fig.data("load.dat", branch_blocks(c, 0)) +
-                      " using 1:2 with linespoints lw 2 pt 7 ps 0.8 lc rgb '#1f5fbf' title 'loading'");
+                      " using 1:2 with linespoints lw 2 pt 7 ps 0.8 lc rgb '#1f5fbf' title " +
+                      (decay ? "'free decay'" : "'loading'"));
     if (n_unload > 0)
       plots.push_back(fig.data("unload.dat", branch_blocks(c, 1)) +
                       " using 1:2 with linespoints lw 2 dt 2 pt 6 ps 0.9 lc rgb '#d62728' title 'unloading'");
@@ -716,6 +721,7 @@ std::string column_label(const std::string& c) {
       {"curvature_per_m", "curvature (1/m)"},
       {"moment_N_m_per_m", "moment per width (N·m/m)"},
       {"time_s", "time (s)"},
+      {"deflection_m", "deflection (m)"},
   };
   for (const auto& [name, label] : known)
     if (c == name) return label;

@@ -260,6 +260,7 @@ TEST(Report, MissingGnuplotIsClear) {
 TEST(Report, ColumnLabels) {
   EXPECT_EQ(column_label("force_N_per_m"), "force per width (N/m)");
   EXPECT_EQ(column_label("shear_angle_deg"), "shear angle (deg)");
+  EXPECT_EQ(column_label("deflection_m"), "deflection (m)");
   EXPECT_EQ(column_label("something_else"), "something_else");
 }
 
