@@ -1,7 +1,10 @@
 // knitcal bench protocols: for each protocol, the curve and the time with the
-// effects the protocol declares against everything on, so a user sees that
-// dropping the irrelevant effects changes the curve by less than 1 % of its
-// maximum and what it saves.
+// effects the protocol declares against everything on, so a user sees
+// whether dropping the irrelevant effects changes the curve by less than 1 %
+// of its maximum and what it saves. A third run, with the declared effects
+// and the Newton tolerance halved, gives the curve's own path noise: the
+// change that any perturbation of the solves makes, against which an
+// effect's change can be told apart.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -82,8 +85,8 @@ void register_bench_protocols(CLI::App& bench) {
         cases.push_back(c);
       }
       if (!flags->json)
-        std::printf("%-9s %-58s %9s %9s %7s %12s\n", "protocol", "effects (declared)", "time_s", "all_on_s", "ratio",
-                    "curve_change");
+        std::printf("%-9s %-58s %9s %9s %7s %12s %12s\n", "protocol", "effects (declared)", "time_s", "all_on_s",
+                    "ratio", "curve_change", "path_noise");
       for (const Case& c : cases) {
         ProtocolOptions o;
         for (const std::string& s : c.sets) set_protocol_option(o, s);
@@ -92,17 +95,22 @@ void register_bench_protocols(CLI::App& bench) {
         Effects all = Effects::all();
         ProtocolOptions o_all = o;
         const ProtocolResult b = run_protocol(spec, material, all, o_all);
-        int paired = 0;
+        ProtocolOptions o_tight = o;
+        o_tight.tolerance = 0.5 * o.tolerance;
+        const ProtocolResult n = run_protocol(spec, material, declared, o_tight);
+        int paired = 0, paired_noise = 0;
         const double change = curve_change(a.curve, b.curve, &paired);
+        const double noise = curve_change(n.curve, a.curve, &paired_noise);
         if (flags->json)
           std::printf("{\"protocol\": \"%s\", \"effects\": \"%s\", \"time_s\": %.4g, \"all_effects_time_s\": %.4g, "
-                      "\"time_ratio\": %.4g, \"curve_change_of_max\": %.4g, \"paired_samples\": %d, "
-                      "\"complete\": %s}\n",
+                      "\"time_ratio\": %.4g, \"curve_change_of_max\": %.4g, \"path_noise_of_max\": %.4g, "
+                      "\"paired_samples\": %d, \"complete\": %s}\n",
                       c.name.c_str(), declared.to_string().c_str(), a.wall_s, b.wall_s, b.wall_s / a.wall_s, change,
-                      paired, a.complete && b.complete ? "true" : "false");
+                      noise, paired, a.complete && b.complete && n.complete ? "true" : "false");
         else
-          std::printf("%-9s %-58s %9.2f %9.2f %7.2f %11.2f%%\n", c.name.c_str(), declared.to_string().c_str(),
-                      a.wall_s, b.wall_s, b.wall_s / a.wall_s, 100 * change);
+          std::printf("%-9s %-58s %9.2f %9.2f %7.2f %11.2f%% %11.2f%%\n", c.name.c_str(),
+                      declared.to_string().c_str(), a.wall_s, b.wall_s, b.wall_s / a.wall_s, 100 * change,
+                      100 * noise);
         std::fflush(stdout);
       }
       return 0;
