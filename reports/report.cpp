@@ -86,6 +86,33 @@ std::pair<double, std::string> energy_unit(double max_abs) {
   return {1e9, "nJ"};
 }
 
+// The energy each force term takes over [a, b] of the loading branch: its
+// per-sample energy (CurveData::energies) interpolated linearly in x at the
+// two ends (clamped to the branch's range). Largest gain first; empty when
+// the file holds no per-sample energies or the branch has under two samples.
+std::vector<std::pair<std::string, double>> energy_taken(const CurveData& c, double a, double b) {
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < c.x.size(); ++i)
+    if (c.branch[i] == 0 && std::isfinite(c.x[i])) idx.push_back(i);
+  std::stable_sort(idx.begin(), idx.end(), [&](size_t i, size_t j) { return c.x[i] < c.x[j]; });
+  std::vector<std::pair<std::string, double>> out;
+  if (idx.size() < 2) return out;
+  auto at = [&](const std::vector<double>& e, double x) {
+    if (x <= c.x[idx.front()]) return e[idx.front()];
+    if (x >= c.x[idx.back()]) return e[idx.back()];
+    for (size_t k = 1; k < idx.size(); ++k)
+      if (c.x[idx[k]] >= x) {
+        const double x0 = c.x[idx[k - 1]], x1 = c.x[idx[k]];
+        const double w = x1 > x0 ? (x - x0) / (x1 - x0) : 1.0;
+        return e[idx[k - 1]] + w * (e[idx[k]] - e[idx[k - 1]]);
+      }
+    return e[idx.back()];
+  };
+  for (const auto& [name, e] : c.energies) out.emplace_back(name, at(e, b) - at(e, a));
+  std::stable_sort(out.begin(), out.end(), [](auto& p, auto& q) { return p.second > q.second; });
+  return out;
+}
+
 // Samples of one branch as gnuplot blocks: every maximal run of consecutive
 // samples on that branch is its own polyline (a shear or bending cycle
 // loads twice, at +φ and −φ).
@@ -260,7 +287,7 @@ void curve_section(Builder& b, const CurveData& c) {
     auto& s = fig.script();
     std::string title = (protocol.empty() ? std::string("curve") : protocol) +
                         (direction.empty() ? "" : " (" + direction + ")");
-    if (!c.complete) title += " — incomplete: " + c.stop_reason;
+    if (!c.complete) title += " — incomplete (the report gives why)";
     s << "set title " << gp_quote(title) << "\n"
       << "set xlabel " << gp_quote(column_label(c.x_name)) << "\n"
       << "set ylabel " << gp_quote(column_label(c.y_name)) << "\n"
@@ -309,6 +336,13 @@ void curve_section(Builder& b, const CurveData& c) {
       }
       plots.push_back(fig.data("regimes.dat", d.str()) +
                       " using 1:2 with lines lw 3 lc rgb '#2ca02c' title 'three regimes (fit)'");
+      // Each piece named by the term that takes the most energy over it.
+      for (int k = 0; k < 3; ++k) {
+        const auto taken = energy_taken(c, edges[k], edges[k + 1]);
+        if (taken.empty() || !(taken.front().second > 0)) continue;
+        s << "set label " << 10 + k << " " << gp_quote(taken.front().first) << " at first "
+          << 0.5 * (edges[k] + edges[k + 1]) << ", graph 0.90 center tc rgb '#2ca02c'\n";
+      }
       for (int k = 0; k < 2; ++k)
         s << "set arrow " << k + 1 << " from first " << regimes->breaks[k]
           << ", graph 0 to first " << regimes->breaks[k]
@@ -321,10 +355,6 @@ void curve_section(Builder& b, const CurveData& c) {
     s << "\n";
   });
   if (regimes) {
-    md << "### Regimes (three-piece fit of the loading branch)\n\n"
-       << "| piece | from | to | slope (" << cell(column_label(c.y_name)) << " per unit "
-       << cell(c.x_name) << ") |\n|---|---|---|---|\n";
-    const char* names[3] = {"1 (opening)", "2", "3 (yarn stretch)"};
     double x0 = kNaN, x3 = kNaN;
     for (size_t i = 0; i < c.x.size(); ++i)
       if (c.branch[i] == 0) {
@@ -332,10 +362,37 @@ void curve_section(Builder& b, const CurveData& c) {
         x3 = std::isnan(x3) ? c.x[i] : std::max(x3, c.x[i]);
       }
     const double edges[4] = {x0, regimes->breaks[0], regimes->breaks[1], x3};
-    for (int k = 0; k < 3; ++k)
-      md << "| " << names[k] << " | " << num(edges[k]) << " | " << num(edges[k + 1]) << " | "
-         << num(regimes->slopes[k]) << " |\n";
+    std::vector<std::pair<std::string, double>> taken[3];
+    double max_abs = 0;
+    for (int k = 0; k < 3; ++k) {
+      taken[k] = energy_taken(c, edges[k], edges[k + 1]);
+      for (const auto& t : taken[k]) max_abs = std::max(max_abs, std::abs(t.second));
+    }
+    const bool with_energy = !taken[0].empty();
+    const auto [scale, unit] = energy_unit(max_abs);
+    md << "### Regimes (three-piece fit of the loading branch)\n\n"
+       << "| piece | from | to | slope (" << cell(column_label(c.y_name)) << " per unit " << cell(c.x_name)
+       << ") |" << (with_energy ? " energy taken by term (" + unit + "), largest first | dominant term |" : "")
+       << "\n|---|---|---|---|" << (with_energy ? "---|---|" : "") << "\n";
+    for (int k = 0; k < 3; ++k) {
+      md << "| " << k + 1 << " | " << num(edges[k]) << " | " << num(edges[k + 1]) << " | "
+         << num(regimes->slopes[k]) << " |";
+      if (with_energy) {
+        std::string list;
+        for (const auto& [name, de] : taken[k]) {
+          if (!list.empty()) list += ", ";
+          list += name + " " + (de > 0 ? "+" : "") + num(de * scale, 3);
+        }
+        const bool gain = taken[k].front().second > 0;
+        md << " " << cell(list) << " | " << (gain ? taken[k].front().first : "none (no term gains energy)") << " |";
+      }
+      md << "\n";
+    }
     md << "\n";
+    if (with_energy)
+      md << "Energy taken: the change of each term's elastic energy over the piece, along the loading branch "
+            "(the per-sample energies `/curve/energy_*`, interpolated at the piece's ends). Each piece is named "
+            "by the term that takes the most: which force dominates that regime in this model.\n\n";
   }
 }
 

@@ -348,6 +348,15 @@ std::optional<CurveData> ResultFile::curve() const {
   c.y_name = attr_string("/curve", "y_name").value_or("y");
   c.complete = attr_number("/curve", "complete").value_or(1) != 0;
   c.stop_reason = attr_string("/curve", "stop_reason").value_or("");
+  for (const char* term : {"stretch", "bending", "wrapping", "stitch_length", "loop_contact", "friction", "gravity"}) {
+    const std::string path = std::string("/curve/energy_") + term;
+    if (!file_.exists(path)) continue;
+    auto values = file_.read_doubles(path);
+    if (values.size() != c.x.size())
+      throw InputError(path_ + ": " + path + " has " + std::to_string(values.size()) + " values for " +
+                       std::to_string(c.x.size()) + " curve samples");
+    c.energies.emplace_back(term, std::move(values));
+  }
   return c;
 }
 

@@ -62,6 +62,9 @@ struct CurveData {
   std::string x_name = "x", y_name = "y";
   bool complete = true;
   std::string stop_reason;
+  // Per-sample elastic energy of each force term (/curve/energy_NAME, J),
+  // where the run recorded them: (term name, values aligned with x).
+  std::vector<std::pair<std::string, std::vector<double>>> energies;
 };
 
 struct KesEntry {

@@ -171,6 +171,20 @@ inline void write_protocol(const std::string& path, SyntheticProtocol kind) {
   f.attr("/curve", "y_name", std::string("force_N_per_m"));
   f.attr("/curve", "complete", static_cast<std::int64_t>(1));
   f.attr("/curve", "stop_reason", std::string());
+  if (rib) {
+    // Per-sample term energies, one term gaining in each regime: wrapping
+    // on [0, 0.3] (+0.6 µJ), bending on [0.3, 0.6] (+0.9 µJ), stretch past
+    // 0.6 (+1.5 µJ by 0.9).
+    std::vector<double> wrapping, bending, stretch;
+    for (double e : x) {
+      wrapping.push_back(2e-6 * std::min(e, 0.3));
+      bending.push_back(3e-6 * std::clamp(e - 0.3, 0.0, 0.3));
+      stretch.push_back(5e-6 * std::max(e - 0.6, 0.0));
+    }
+    f.write("/curve/energy_stretch", stretch, {n}, "J");
+    f.write("/curve/energy_bending", bending, {n}, "J");
+    f.write("/curve/energy_wrapping", wrapping, {n}, "J");
+  }
 
   f.create_group("/kes");
   auto kes = [&](const std::string& k, double si, const std::string& u, double kv, const std::string& ku) {

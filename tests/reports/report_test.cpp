@@ -99,6 +99,13 @@ TEST(Report, RibRegimesMarked) {
   const std::string md = read(s.dir + "/report.md");
   EXPECT_NE(md.find("### Regimes"), std::string::npos);
   EXPECT_NE(md.find("| 2 | 0.3 | 0.6 | 40 |"), std::string::npos) << md;
+  // Each piece is named by the term that takes the most energy over it.
+  EXPECT_NE(md.find("| 1 | 0 | 0.3 | 5 | wrapping +0.6, "), std::string::npos) << md;
+  EXPECT_NE(md.find("| 2 | 0.3 | 0.6 | 40 | bending +0.9, "), std::string::npos) << md;
+  EXPECT_NE(md.find("| 3 | 0.6 | 0.9 | 150 | stretch +1.5, "), std::string::npos) << md;
+  EXPECT_NE(md.find("energy taken by term (µJ)"), std::string::npos) << md;
+  for (const char* dominant : {"| wrapping |\n", "| bending |\n", "| stretch |\n"})
+    EXPECT_NE(md.find(dominant), std::string::npos) << dominant << md;
   testing::keep(s.dir, "rib");
 }
 

@@ -69,6 +69,13 @@ TEST(ResultFile, ProtocolGroups) {
   EXPECT_EQ(c->x.size(), 61u);
   EXPECT_EQ(c->x_name, "strain");
   EXPECT_EQ(c->branch.back(), 1);
+  // The per-sample term energies, in the reader's term order, aligned with x.
+  ASSERT_EQ(c->energies.size(), 3u);
+  EXPECT_EQ(c->energies[0].first, "stretch");
+  EXPECT_EQ(c->energies[1].first, "bending");
+  EXPECT_EQ(c->energies[2].first, "wrapping");
+  EXPECT_EQ(c->energies[2].second.size(), 61u);
+  EXPECT_NEAR(c->energies[0].second[30], 1.5e-6, 1e-15);  // stretch at e = 0.9
   const auto kes = rf.kes();
   ASSERT_EQ(kes.size(), 4u);
   EXPECT_EQ(kes[0].name, "EMT");
