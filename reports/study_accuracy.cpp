@@ -84,6 +84,24 @@ double reference_spread(const std::vector<Row>& rows) {
   return spread;
 }
 
+// Tics at 1, 2, 3 and 5 times the powers of ten inside [lo, hi] of a log axis,
+// so that a range narrower than a decade still gets labelled tics.
+std::string log_tics(const std::string& axis, double lo, double hi) {
+  if (!(lo > 0) || !(hi > lo) || !std::isfinite(hi)) return "";
+  std::ostringstream o;
+  o << "set " << axis << "tics (";
+  bool first = true;
+  for (int k = static_cast<int>(std::floor(std::log10(lo))); k <= static_cast<int>(std::ceil(std::log10(hi))); ++k)
+    for (double m : {1.0, 2.0, 3.0, 5.0}) {
+      const double v = m * std::pow(10.0, k);
+      if (v < lo || v > hi) continue;
+      o << (first ? "" : ", ") << "\"" << v << "\" " << v;
+      first = false;
+    }
+  o << ")\n";
+  return first ? "" : o.str();
+}
+
 std::string label(const Setting& s) {
   if (s.is_reference) return "reference " + s.value;
   return s.knob + "=" + s.value;
@@ -233,9 +251,14 @@ void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vecto
                  const std::string& x_note) {
   const std::string name = "accuracy_" + protocol + ".png";
   GnuplotFigure fig(out.temp_path(name), 900, 620);
-  std::ostringstream pts, front;
+  std::ostringstream pts, pts_left, front;
   double tmin = INFINITY, tmax = 0, emin = INFINITY, emax = 0;
   std::vector<std::pair<double, double>> te;
+  struct Labelled {
+    double t, e;
+    std::string text;
+  };
+  std::vector<Labelled> labelled;
   // Errors of exactly 0 (a knob that changed nothing) are shown at a floor
   // of 1e-6 so that they stay on the log axis.
   // Drawn as a line: the floor under which settings cannot be told apart
@@ -247,7 +270,7 @@ void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vecto
         !std::isfinite(r.wall_s))
       continue;
     const double e = std::max(r.error_rms, 1e-6), t = std::max(r.wall_s, 1e-3);
-    pts << t << " " << e << " \"" << label(r.setting) << "\"\n";
+    labelled.push_back({t, e, label(r.setting)});
     tmin = std::min(tmin, t);
     tmax = std::max(tmax, t);
     emin = std::min(emin, e);
@@ -255,9 +278,43 @@ void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vecto
     te.emplace_back(t, e);
   }
   if (te.empty()) {
-    pts << "1 1 \"no finite errors\"\n";
+    pts << "1 1 \"no finite errors\" 1\n";
     tmin = emin = 0.5;
     tmax = emax = 2;
+  }
+  const double ylo = std::min({emin, kRecommendError, std::isfinite(spread) ? spread : 1.0}) / 3;
+  const double yhi = std::max({emax, kRecommendError, std::isfinite(spread) ? spread : 0.0}) * 3;
+  {
+    // Labels placed so that they do not overlap: in the plot's pixels (log
+    // axes, about 540 × 500 px of plot area left of the key, 9-point labels ≈ 6 px per
+    // character and 13 px high), each label starts beside its point and
+    // moves up a line at a time past the labels already placed. The points
+    // stay where they are; a label column gives its height.
+    const double px_x = 540 / std::log10(std::max(tmax * 1.6 / (tmin / 1.6), 1.0001));
+    const double px_y = 500 / std::log10(std::max(yhi / ylo, 1.0001));
+    struct Box {
+      double x0, x1, y0, y1;
+    };
+    std::vector<Box> placed;
+    const double right_edge = std::log10(tmax * 1.6) * px_x;
+    for (const Labelled& l : labelled) {
+      // A label that would run past the right edge goes left of its point.
+      const double width = 6.0 * l.text.size();
+      const bool left = std::log10(l.t) * px_x + 8 + width > right_edge;
+      const double x0 = left ? std::log10(l.t) * px_x - 8 - width : std::log10(l.t) * px_x + 8, x1 = x0 + width;
+      double y0 = std::log10(l.e) * px_y + 2;
+      for (bool moved = true; moved;) {
+        moved = false;
+        for (const Box& b : placed)
+          if (x0 < b.x1 && b.x0 < x1 && y0 < b.y1 && b.y0 < y0 + 13) {
+            y0 = b.y1;
+            moved = true;
+          }
+      }
+      placed.push_back({x0, x1, y0, y0 + 13});
+      (left ? pts_left : pts) << l.t << " " << l.e << " \"" << l.text << "\" "
+                              << std::pow(10.0, (y0 - 2) / px_y) << "\n";
+    }
   }
   // The Pareto front: by time, keep each point that beats every cheaper one.
   std::sort(te.begin(), te.end());
@@ -269,18 +326,21 @@ void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vecto
     }
   if (front.str().empty()) front << tmin << " " << emin << "\n";
   const std::string d_pts = fig.data("points.dat", pts.str());
+  const std::string d_left = pts_left.str().empty() ? "" : fig.data("points_left.dat", pts_left.str());
   const std::string d_front = fig.data("front.dat", front.str());
   auto& s = fig.script();
   s << "set title " << gp_quote("accuracy vs time: " + protocol + " (" + x_note + ")") << "\n"
     << "set logscale xy\n"
     << "set xlabel 'wall time, s'\nset ylabel " << gp_quote("RMS error / reference") << "\n"
     << "set xrange [" << tmin / 1.6 << ":" << tmax * 1.6 << "]\n"
-    << "set yrange [" << std::min({emin, kRecommendError, std::isfinite(spread) ? spread : 1.0}) / 3 << ":"
-    << std::max({emax, kRecommendError, std::isfinite(spread) ? spread : 0.0}) * 3 << "]\n"
-    << "set grid\nset key top right\n"
+    << log_tics("x", tmin / 1.6, tmax * 1.6)
+    << "set yrange [" << ylo << ":" << yhi << "]\n"
+    << "set grid\nset key outside right top vertical\n"
     << "plot " << d_front << " using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'Pareto front', "
     << d_pts << " using 1:2 with points pt 7 ps 1.4 lc rgb '#d62728' title 'settings', "
-    << d_pts << " using 1:2:3 with labels offset char 1,0.6 left font ',9' notitle, "
+    << d_pts << " using 1:4:3 with labels offset char 1,0.6 left font ',9' notitle, "
+    << (d_left.empty() ? "" : d_left + " using 1:2 with points pt 7 ps 1.4 lc rgb '#d62728' notitle, " + d_left +
+                                  " using 1:4:3 with labels offset char -1,0.6 right font ',9' notitle, ")
     << kRecommendError << " with lines dt 2 lc rgb '#555555' title '" << 100 * kRecommendError << " %'";
   if (std::isfinite(spread))
     s << ", " << spread << " with lines dt 4 lw 2 lc rgb '#2ca02c' title "
