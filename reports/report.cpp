@@ -14,6 +14,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "protocols/curve.hpp"
 #include "reports/gnuplot.hpp"
 #include "reports/render.hpp"
 #include "sim/errors.hpp"
@@ -88,27 +89,25 @@ std::pair<double, std::string> energy_unit(double max_abs) {
 
 // The energy each force term takes over [a, b] of the loading branch: its
 // per-sample energy (CurveData::energies) interpolated linearly in x at the
-// two ends (clamped to the branch's range). Largest gain first; empty when
-// the file holds no per-sample energies or the branch has under two samples.
+// two ends (protocols' interpolate(), on the loading samples). Largest gain
+// first; empty when the file holds no per-sample energies, or when an end
+// lies outside the branch or the branch's x is not monotone (interpolate's
+// NaN or InputError: then no term can be credited).
 std::vector<std::pair<std::string, double>> energy_taken(const CurveData& c, double a, double b) {
-  std::vector<size_t> idx;
-  for (size_t i = 0; i < c.x.size(); ++i)
-    if (c.branch[i] == 0 && std::isfinite(c.x[i])) idx.push_back(i);
-  std::stable_sort(idx.begin(), idx.end(), [&](size_t i, size_t j) { return c.x[i] < c.x[j]; });
   std::vector<std::pair<std::string, double>> out;
-  if (idx.size() < 2) return out;
-  auto at = [&](const std::vector<double>& e, double x) {
-    if (x <= c.x[idx.front()]) return e[idx.front()];
-    if (x >= c.x[idx.back()]) return e[idx.back()];
-    for (size_t k = 1; k < idx.size(); ++k)
-      if (c.x[idx[k]] >= x) {
-        const double x0 = c.x[idx[k - 1]], x1 = c.x[idx[k]];
-        const double w = x1 > x0 ? (x - x0) / (x1 - x0) : 1.0;
-        return e[idx[k - 1]] + w * (e[idx[k]] - e[idx[k - 1]]);
-      }
-    return e[idx.back()];
-  };
-  for (const auto& [name, e] : c.energies) out.emplace_back(name, at(e, b) - at(e, a));
+  for (const auto& [name, e] : c.energies) {
+    Curve term;
+    for (size_t i = 0; i < c.x.size(); ++i)
+      if (c.branch[i] == 0) term.add(c.x[i], e[i]);
+    double de;
+    try {
+      de = interpolate(term, Branch::Load, b) - interpolate(term, Branch::Load, a);
+    } catch (const InputError&) {
+      return {};
+    }
+    if (!std::isfinite(de)) return {};
+    out.emplace_back(name, de);
+  }
   std::stable_sort(out.begin(), out.end(), [](auto& p, auto& q) { return p.second > q.second; });
   return out;
 }
@@ -279,6 +278,20 @@ void curve_section(Builder& b, const CurveData& c) {
   md << ".\n\n";
   if (c.x.empty()) return;
   const auto regimes = b.rf.regimes();
+  // The regime pieces' ends on the loading branch and the energy each term
+  // takes over each, shared by the plot and the table.
+  double edges[4] = {kNaN, kNaN, kNaN, kNaN};
+  std::vector<std::pair<std::string, double>> taken[3];
+  if (regimes) {
+    for (size_t i = 0; i < c.x.size(); ++i)
+      if (c.branch[i] == 0) {
+        edges[0] = std::isnan(edges[0]) ? c.x[i] : std::min(edges[0], c.x[i]);
+        edges[3] = std::isnan(edges[3]) ? c.x[i] : std::max(edges[3], c.x[i]);
+      }
+    edges[1] = regimes->breaks[0];
+    edges[2] = regimes->breaks[1];
+    for (int k = 0; k < 3; ++k) taken[k] = energy_taken(c, edges[k], edges[k + 1]);
+  }
   b.figure("curve", decay ? "curve: free decay against time" : "curve: loading and unloading branches", 900, 600,
            [&](GnuplotFigure& fig) {
     Range xr, yr;
@@ -304,16 +317,12 @@ void curve_section(Builder& b, const CurveData& c) {
                       " using 1:2 with linespoints lw 2 dt 2 pt 6 ps 0.9 lc rgb '#d62728' title 'unloading'");
     if (regimes) {
       // Three fitted line pieces over the loading range, split at the breaks.
-      double x0 = std::numeric_limits<double>::infinity(), x3 = -x0;
       std::vector<double> lx, ly;
       for (size_t i = 0; i < c.x.size(); ++i)
         if (c.branch[i] == 0) {
-          x0 = std::min(x0, c.x[i]);
-          x3 = std::max(x3, c.x[i]);
           lx.push_back(c.x[i]);
           ly.push_back(c.y[i]);
         }
-      const double edges[4] = {x0, regimes->breaks[0], regimes->breaks[1], x3};
       std::ostringstream d;
       d.precision(10);
       for (int k = 0; k < 3; ++k) {
@@ -338,9 +347,8 @@ void curve_section(Builder& b, const CurveData& c) {
                       " using 1:2 with lines lw 3 lc rgb '#2ca02c' title 'three regimes (fit)'");
       // Each piece named by the term that takes the most energy over it.
       for (int k = 0; k < 3; ++k) {
-        const auto taken = energy_taken(c, edges[k], edges[k + 1]);
-        if (taken.empty() || !(taken.front().second > 0)) continue;
-        s << "set label " << 10 + k << " " << gp_quote(taken.front().first) << " at first "
+        if (taken[k].empty() || !(taken[k].front().second > 0)) continue;
+        s << "set label " << 10 + k << " " << gp_quote(taken[k].front().first) << " at first "
           << 0.5 * (edges[k] + edges[k + 1]) << ", graph 0.90 center tc rgb '#2ca02c'\n";
       }
       for (int k = 0; k < 2; ++k)
@@ -355,20 +363,10 @@ void curve_section(Builder& b, const CurveData& c) {
     s << "\n";
   });
   if (regimes) {
-    double x0 = kNaN, x3 = kNaN;
-    for (size_t i = 0; i < c.x.size(); ++i)
-      if (c.branch[i] == 0) {
-        x0 = std::isnan(x0) ? c.x[i] : std::min(x0, c.x[i]);
-        x3 = std::isnan(x3) ? c.x[i] : std::max(x3, c.x[i]);
-      }
-    const double edges[4] = {x0, regimes->breaks[0], regimes->breaks[1], x3};
-    std::vector<std::pair<std::string, double>> taken[3];
     double max_abs = 0;
-    for (int k = 0; k < 3; ++k) {
-      taken[k] = energy_taken(c, edges[k], edges[k + 1]);
+    for (int k = 0; k < 3; ++k)
       for (const auto& t : taken[k]) max_abs = std::max(max_abs, std::abs(t.second));
-    }
-    const bool with_energy = !taken[0].empty();
+    const bool with_energy = !taken[0].empty() && !taken[1].empty() && !taken[2].empty();
     const auto [scale, unit] = energy_unit(max_abs);
     md << "### Regimes (three-piece fit of the loading branch)\n\n"
        << "| piece | from | to | slope (" << cell(column_label(c.y_name)) << " per unit " << cell(c.x_name)

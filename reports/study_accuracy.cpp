@@ -247,17 +247,54 @@ double cost(const ProtocolPlan& p, const Setting& s, double base_ls, int base_n)
   return p.weight * f * s.size * s.size / (base_n * base_n);
 }
 
+// A labelled point of a log–log scatter.
+struct Labelled {
+  double t, e;
+  std::string text;
+};
+
+// Where each point's label goes so that no two overlap, in the plot's pixels
+// (log axes over [xlo, xhi] × [ylo, yhi], about 540 × 500 px of plot area left
+// of the key; 9-point labels ≈ 6 px per character and 13 px high). A label
+// starts beside its point, on its left when it would run past the right edge,
+// and moves up a line at a time past the labels already placed. Returns, per
+// point, the y (in data units) to anchor its label at and whether it is on
+// the left; the points themselves stay where they are.
+std::vector<std::pair<double, bool>> place_labels(const std::vector<Labelled>& points, double xlo, double xhi,
+                                                  double ylo, double yhi) {
+  const double px_x = 540 / std::log10(std::max(xhi / xlo, 1.0001));
+  const double px_y = 500 / std::log10(std::max(yhi / ylo, 1.0001));
+  const double right_edge = std::log10(xhi) * px_x;
+  struct Box {
+    double x0, x1, y0, y1;
+  };
+  std::vector<Box> placed;
+  std::vector<std::pair<double, bool>> out;
+  for (const Labelled& l : points) {
+    const double width = 6.0 * l.text.size(), px = std::log10(l.t) * px_x;
+    const bool left = px + 8 + width > right_edge;
+    const double x0 = left ? px - 8 - width : px + 8, x1 = x0 + width;
+    double y0 = std::log10(l.e) * px_y;
+    for (bool moved = true; moved;) {
+      moved = false;
+      for (const Box& b : placed)
+        if (x0 < b.x1 && b.x0 < x1 && y0 < b.y1 && b.y0 < y0 + 13) {
+          y0 = b.y1;
+          moved = true;
+        }
+    }
+    placed.push_back({x0, x1, y0, y0 + 13});
+    out.emplace_back(std::pow(10.0, y0 / px_y), left);
+  }
+  return out;
+}
+
 void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vector<Row>& rows,
                  const std::string& x_note) {
   const std::string name = "accuracy_" + protocol + ".png";
   GnuplotFigure fig(out.temp_path(name), 900, 620);
   std::ostringstream pts, pts_left, front;
   double tmin = INFINITY, tmax = 0, emin = INFINITY, emax = 0;
-  std::vector<std::pair<double, double>> te;
-  struct Labelled {
-    double t, e;
-    std::string text;
-  };
   std::vector<Labelled> labelled;
   // Errors of exactly 0 (a knob that changed nothing) are shown at a floor
   // of 1e-6 so that they stay on the log axis.
@@ -275,54 +312,27 @@ void pareto_plot(StudyOutput& out, const std::string& protocol, const std::vecto
     tmax = std::max(tmax, t);
     emin = std::min(emin, e);
     emax = std::max(emax, e);
-    te.emplace_back(t, e);
   }
-  if (te.empty()) {
+  if (labelled.empty()) {
     pts << "1 1 \"no finite errors\" 1\n";
     tmin = emin = 0.5;
     tmax = emax = 2;
   }
   const double ylo = std::min({emin, kRecommendError, std::isfinite(spread) ? spread : 1.0}) / 3;
   const double yhi = std::max({emax, kRecommendError, std::isfinite(spread) ? spread : 0.0}) * 3;
-  {
-    // Labels placed so that they do not overlap: in the plot's pixels (log
-    // axes, about 540 × 500 px of plot area left of the key, 9-point labels ≈ 6 px per
-    // character and 13 px high), each label starts beside its point and
-    // moves up a line at a time past the labels already placed. The points
-    // stay where they are; a label column gives its height.
-    const double px_x = 540 / std::log10(std::max(tmax * 1.6 / (tmin / 1.6), 1.0001));
-    const double px_y = 500 / std::log10(std::max(yhi / ylo, 1.0001));
-    struct Box {
-      double x0, x1, y0, y1;
-    };
-    std::vector<Box> placed;
-    const double right_edge = std::log10(tmax * 1.6) * px_x;
-    for (const Labelled& l : labelled) {
-      // A label that would run past the right edge goes left of its point.
-      const double width = 6.0 * l.text.size();
-      const bool left = std::log10(l.t) * px_x + 8 + width > right_edge;
-      const double x0 = left ? std::log10(l.t) * px_x - 8 - width : std::log10(l.t) * px_x + 8, x1 = x0 + width;
-      double y0 = std::log10(l.e) * px_y + 2;
-      for (bool moved = true; moved;) {
-        moved = false;
-        for (const Box& b : placed)
-          if (x0 < b.x1 && b.x0 < x1 && y0 < b.y1 && b.y0 < y0 + 13) {
-            y0 = b.y1;
-            moved = true;
-          }
-      }
-      placed.push_back({x0, x1, y0, y0 + 13});
-      (left ? pts_left : pts) << l.t << " " << l.e << " \"" << l.text << "\" "
-                              << std::pow(10.0, (y0 - 2) / px_y) << "\n";
-    }
-  }
+  const auto anchors = place_labels(labelled, tmin / 1.6, tmax * 1.6, ylo, yhi);
+  for (size_t i = 0; i < labelled.size(); ++i)
+    (anchors[i].second ? pts_left : pts) << labelled[i].t << " " << labelled[i].e << " \"" << labelled[i].text
+                                         << "\" " << anchors[i].first << "\n";
   // The Pareto front: by time, keep each point that beats every cheaper one.
-  std::sort(te.begin(), te.end());
+  std::vector<Labelled> by_time = labelled;
+  std::stable_sort(by_time.begin(), by_time.end(),
+                   [](const Labelled& a, const Labelled& b) { return a.t < b.t || (a.t == b.t && a.e < b.e); });
   double best = INFINITY;
-  for (const auto& [t, e] : te)
-    if (e < best) {
-      front << t << " " << e << "\n";
-      best = e;
+  for (const Labelled& l : by_time)
+    if (l.e < best) {
+      front << l.t << " " << l.e << "\n";
+      best = l.e;
     }
   if (front.str().empty()) front << tmin << " " << emin << "\n";
   const std::string d_pts = fig.data("points.dat", pts.str());
