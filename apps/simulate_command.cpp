@@ -27,6 +27,7 @@ struct SimulateFlags {
   double tolerance = 1e-6;
   int max_newton = 0;  // 0: per scene default
   int anchor_iterations = 1;
+  bool consistent_friction = false;
   bool single_step = false;
   std::string linear_solver = "auto";
   std::string projection = "adaptive";
@@ -38,6 +39,7 @@ std::string scene_config_toml(const SimulateFlags& f, const SimulatorOptions& o)
     << "\ntime_step_s = " << o.time_step << "\nframe_every = " << f.frame_every
     << "\ntolerance = " << o.newton.tolerance << "\nmax_newton_iterations = "
     << o.newton.max_iterations << "\nanchor_iterations = " << o.anchor_iterations
+    << "\nconsistent_friction = " << (o.consistent_friction ? "true" : "false")
     << "\nsingle_step = " << (o.newton.single_step ? "true" : "false") << "\nlinear_solver = \""
     << f.linear_solver << "\"\n";
   return s.str();
@@ -60,6 +62,8 @@ void register_simulate(CLI::App& app) {
   cmd->add_option("--max-newton", sim->max_newton, "Newton iteration limit per solve (default 50 per time step, 2000 per static solve)");
   cmd->add_option("--anchor-iterations", sim->anchor_iterations,
                   "friction projections per step (>1 iterates to consistency)");
+  cmd->add_flag("--consistent-friction", sim->consistent_friction,
+                "solve stick and slip within each solve (exact friction consistency)");
   cmd->add_flag("--single-step", sim->single_step,
                 "one linearised Newton step per time step (the paper's scheme)");
   cmd->add_option("--linear-solver", sim->linear_solver, "auto, cholesky, pcg or reuse");
@@ -77,6 +81,7 @@ void register_simulate(CLI::App& app) {
       SimulatorOptions opt;
       opt.time_step = sim->time_step_s;
       opt.anchor_iterations = sim->anchor_iterations;
+      opt.consistent_friction = sim->consistent_friction;
       opt.newton.tolerance = sim->tolerance;
       opt.newton.single_step = sim->single_step;
       opt.newton.force_scale = characteristic_force(model);

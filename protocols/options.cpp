@@ -135,6 +135,7 @@ const std::vector<Key>& keys() {
       KNITCAL_DOUBLE("tolerance", tolerance),
       KNITCAL_INT("max_newton", max_newton),
       KNITCAL_INT("anchor_iterations", anchor_iterations),
+      KNITCAL_BOOL("consistent_friction", consistent_friction),
       KNITCAL_DOUBLE("mount_tolerance_N_per_m", mount_tolerance_N_per_m),
       Key{"projection",
           [](ProtocolOptions& o, const std::string& t, const std::string& src) {

@@ -377,6 +377,7 @@ std::unique_ptr<Rig> make_rig(const SwatchSpec& spec, const Material& material, 
   SimulatorOptions so;
   so.time_step = options.time_step_s;
   so.anchor_iterations = options.anchor_iterations;
+  so.consistent_friction = options.consistent_friction;
   so.newton.tolerance = options.tolerance;
   so.newton.max_iterations = options.max_newton;
   so.newton.force_scale = characteristic_force(rig->model);

@@ -79,6 +79,7 @@ struct ProtocolOptions {
   double tolerance = 1e-6;                    // tolerance: Newton, force-scaled residual
   int max_newton = 1000;                      // max_newton per load step (slack knits: 20–90 near a snap, hundreds on 12 × 12)
   int anchor_iterations = 1;                  // anchor_iterations (friction consistency)
+  bool consistent_friction = false;           // consistent_friction (stick–slip solved in the solve)
   double mount_tolerance_N_per_m = 0;         // mount_tolerance_N_per_m: zero-force mount within this (0: max(1e-3, 2e-3 F_m))
   std::string projection = "adaptive";        // projection: PSD projection of term Hessians (adaptive, always, never, shifted)
   double exact_below = 1e-2;                  // exact_below: adaptive projection switches to the exact Hessian here

@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "sim/configuration.hpp"
 
@@ -105,6 +106,20 @@ std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd
     N[node] += 0.5 * pressing;
   }
   return N;
+}
+
+void set_slip_radii(Model& model, const std::vector<double>& normal_force) {
+  if (!model.friction) return;
+  const double mu = model.material.friction_coefficient;
+  auto& params = model.friction->params();
+  const auto& stencils = model.friction->stencils();
+  for (size_t i = 0; i < params.size(); ++i)
+    params[i].slip_radius = mu * normal_force[node_of_index(stencils[i][0])] / params[i].k_f;
+}
+
+void hold_anchors(Model& model) {
+  if (!model.friction) return;
+  for (auto& p : model.friction->params()) p.slip_radius = std::numeric_limits<double>::infinity();
 }
 
 AnchorUpdate project_anchors(Model& model, const Eigen::VectorXd& config,

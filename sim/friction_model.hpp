@@ -24,6 +24,13 @@ struct AnchorUpdate {
   double max_change = 0;     // m
 };
 
+// The consistent scheme (SimulatorOptions::consistent_friction): each
+// anchor's slip radius becomes μN/k_f for the coming solve, so that the solve
+// itself finds stick or slip (energies/friction.hpp); held_anchors() puts the
+// radii back to ∞ (anchors held, the paper's scheme).
+void set_slip_radii(Model& model, const std::vector<double>& normal_force);
+void hold_anchors(Model& model);
+
 // Projects the friction anchors given the normal compressions.
 AnchorUpdate project_anchors(Model& model, const Eigen::VectorXd& config,
                              const std::vector<double>& normal_force);

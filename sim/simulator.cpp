@@ -87,6 +87,27 @@ class IncrementalPotential final : public Objective {
   Eigen::SparseMatrix<double> total_;
 };
 
+// Gives the anchors their slip radii for a consistent solve (when the
+// options ask for one and the anchors are projected after it) and holds them
+// again on every exit.
+class SlipRadiiScope {
+ public:
+  SlipRadiiScope(Model& m, const SimulatorOptions& o, const std::vector<double>& normal)
+      : model_(m), active_(m.friction && o.consistent_friction && o.project_static_anchors) {
+    if (active_) set_slip_radii(model_, normal);
+  }
+  ~SlipRadiiScope() {
+    if (active_) hold_anchors(model_);
+  }
+  SlipRadiiScope(const SlipRadiiScope&) = delete;
+  SlipRadiiScope& operator=(const SlipRadiiScope&) = delete;
+  bool active() const { return active_; }
+
+ private:
+  Model& model_;
+  bool active_;
+};
+
 }  // namespace
 
 std::string SimulatorOptions::validate() const {
@@ -201,6 +222,7 @@ bool Simulator::try_step(double h, StepStats& stats) {
   Eigen::VectorXd q = q_n + h * v_n;  // predictor start
   const Eigen::VectorXd q_pred = q_n + h * v_n;
   NewtonOptions nopt = options_.newton;
+  const SlipRadiiScope consistent(model_, options_, normal);
   for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
     IncrementalPotential phi(assembler_, layout, config, true, A, M, D, q_pred, q_n, h, clamp_damping);
     const NewtonResult r = newton_minimize(phi, q, nopt, solver_);
@@ -221,7 +243,8 @@ bool Simulator::try_step(double h, StepStats& stats) {
     if (!model_.friction || !options_.project_static_anchors) break;
     const AnchorUpdate u = project_anchors(model_, config, normal);
     stats.anchors_moved += u.moved;
-    if (u.max_change <= options_.anchor_tolerance) break;
+    // A consistent solve's projection only records the slip it solved for.
+    if (consistent.active() || u.max_change <= options_.anchor_tolerance) break;
   }
   const Eigen::VectorXd v_new = (q - q_n) / h;
   layout.scatter(v_new, velocity);
@@ -337,6 +360,7 @@ StepStats Simulator::solve_static() {
   nopt.max_iterations = options_.static_max_iterations;
   nopt.max_expansions = options_.static_expansions;
   nopt.single_step = false;
+  const SlipRadiiScope consistent(model_, options_, normal);
   for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
     StaticObjective phi(assembler_, layout, config, true);
     const NewtonResult r = newton_minimize(phi, q, nopt, solver_);
@@ -359,7 +383,8 @@ StepStats Simulator::solve_static() {
     if (!model_.friction || !options_.project_static_anchors) break;
     const AnchorUpdate u = project_anchors(model_, config, normal);
     stats.anchors_moved += u.moved;
-    if (u.max_change <= options_.anchor_tolerance) break;
+    // A consistent solve's projection only records the slip it solved for.
+    if (consistent.active() || u.max_change <= options_.anchor_tolerance) break;
   }
   stats.wall_s = seconds_since(t0);
   return stats;

@@ -11,7 +11,8 @@
 // Statics: minimise V(q) with the prescribed DoFs held at their values.
 // Friction anchors are held during a solve and projected after it, with the
 // normal compression lagged to the start of the step; optionally the
-// projection is iterated to consistency within a step.
+// projection is iterated to consistency within a step, or consistency is
+// solved for exactly (consistent_friction).
 #include <string>
 #include <vector>
 
@@ -35,6 +36,12 @@ struct SimulatorOptions {
   // time steps keep newton.max_expansions, 0 by default).
   int static_expansions = 4;
   int anchor_iterations = 1; // friction projections per step (>1: iterate to consistency)
+  // Consistent friction: the solve itself decides stick or slip (each
+  // anchor's spring capped at μN beyond the slip radius μN/k_f,
+  // energies/friction.hpp), the exact fixed point that iterated projections
+  // approach, in one solve; the anchors are projected after it as usual.
+  // Off: the paper's scheme, anchors held during the solve.
+  bool consistent_friction = false;
   double anchor_tolerance = 1e-9;  // m, stop iterating anchors below this change
   // Project the friction anchors after a static solve (false: the anchors
   // stay where they are, the state "right after" a sudden change such as a

@@ -351,6 +351,29 @@ TEST(Release, FrictionLeavesResidualStrain) {
   EXPECT_GT(on.release->recovery.size(), 50u);
 }
 
+// With consistent friction (stick and slip solved within each solve) the
+// release leaves its residual strain at once and the recovery only lets it
+// fall, as a knit's does. The held-anchor default instead lets the strain
+// rise during recovery (0.075 → 0.088 in the test above): one anchor
+// projection per step releases friction-held stress a step at a time, so its
+// recovery drifts at a rate set by the step count, not by the physics.
+TEST(Release, ConsistentFrictionResidualStrainFallsDuringRecovery) {
+  const ProtocolResult r = run("garter", 6, 6,
+                               {"protocol=release", "load_steps=10", "release_strain=0.3", "recovery_s=0.1",
+                                "hold_s=0.01", "consistent_friction=true"});
+  ASSERT_TRUE(r.complete && r.release);
+  const Curve& rec = r.release->recovery;
+  double largest_rise = 0;
+  for (size_t i = 1; i < rec.size(); ++i) largest_rise = std::max(largest_rise, rec.y[i] - rec.y[i - 1]);
+  std::printf("  consistent friction: residual strain %.4f at release, %.4f after recovery, mean sliding %.3g mm; "
+              "largest rise between recovery samples %.2e\n",
+              r.release->residual_strain_at_release, r.release->residual_strain_after_recovery,
+              1e3 * r.release->mean_sliding_m, largest_rise);
+  EXPECT_GT(r.release->residual_strain_at_release, 0.05);
+  EXPECT_LT(r.release->residual_strain_after_recovery, r.release->residual_strain_at_release - 0.05);
+  EXPECT_LT(largest_rise, 1e-4);
+}
+
 TEST(ProtocolErrors, UnreachableForceKeepsThePartialCurve) {
   const ProtocolResult r = run("garter", 4, 4,
                                {"protocol=tensile", "max_force_N_per_m=1e6", "max_strain=0.1", "load_steps=4"},

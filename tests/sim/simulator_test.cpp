@@ -16,6 +16,7 @@
 
 #include "sim/configuration.hpp"
 #include "sim/errors.hpp"
+#include "sim/friction_model.hpp"
 #include "sim/model.hpp"
 #include "sim/presets.hpp"
 #include "sim/swatch.hpp"
@@ -327,6 +328,94 @@ TEST(Simulator, StaticEquilibriumWithIteratedAnchors) {
               st.converged ? 1 : 0, st.newton_iterations, st.residual, st.anchors_moved, g, bound);
   EXPECT_TRUE(st.converged);
   EXPECT_LE(g, bound);
+}
+
+// The consistent scheme solves stick and slip in one solve: the result is an
+// equilibrium with the projected anchors (the projection only records the
+// slip solved for), every anchor force is within its Coulomb bound μN (N
+// lagged to the start of the solve), and the held-anchor scheme iterated
+// from the same mount approaches it.
+TEST(Simulator, ConsistentFrictionReachesCoulombEquilibriumInOneSolve) {
+  // A 4 × 4 garter between clamped bottom and top rows, mounted (a static
+  // solve), then stretched by 20 % in one static load step: enough to slip.
+  auto model = [] {
+    Model m = make_model(4, 4, sweater(), Effects::all());
+    std::vector<int> clamp = course_heads(m, 0);
+    for (int k : course_heads(m, 3)) clamp.push_back(k);
+    m.layout.prescribe_nodes(clamp);
+    return m;
+  };
+  auto options = [](const Model& m, bool consistent, int anchor_iterations) {
+    SimulatorOptions o = options_for(m, 1e-3);
+    o.consistent_friction = consistent;
+    o.anchor_iterations = anchor_iterations;
+    o.newton.max_iterations = 1000;
+    return o;
+  };
+  auto report = [](const char* what, const StepStats& st) {
+    std::printf("[consistent friction] %s: converged %d, newton %d, anchors moved %d, residual %.2e\n", what,
+                st.converged ? 1 : 0, st.newton_iterations, st.anchors_moved, st.residual);
+    EXPECT_TRUE(st.converged) << what;
+  };
+  auto mount_and_stretch = [&](Model& m, Simulator& sim, const char* what) {
+    sim.layout_changed();
+    report(what, sim.solve_static());
+    double yb = 0, yt = 0;
+    for (int k : course_heads(m, 0)) yb += sim.config[x_index(k) + 1];
+    for (int k : course_heads(m, 3)) yt += sim.config[x_index(k) + 1];
+    const double n = course_heads(m, 0).size();
+    for (int k : course_heads(m, 3)) sim.config[x_index(k) + 1] += 0.2 * (yt - yb) / n;
+  };
+  Model m = model();
+  Simulator sim(m, options(m, true, 1));
+  mount_and_stretch(m, sim, "consistent, mount");
+  const std::vector<double> normal = normal_compression(m, sim.config);
+  report("consistent, stretched 20 % in one solve", sim.solve_static());
+  const double g = scaled_gradient(sim, true);
+  std::printf("[consistent friction] |grad|/F with the projected anchors %.3e (tolerance %.1e)\n", g,
+              sim.options().newton.tolerance);
+  EXPECT_LE(g, 10 * sim.options().newton.tolerance);
+  const auto& ps = m.friction->params();
+  const auto& st = m.friction->stencils();
+  int slipping = 0;
+  double worst = -1;
+  for (size_t i = 0; i < ps.size(); ++i) {
+    const double limit = m.material.friction_coefficient * normal[node_of_index(st[i][0])];
+    const double force = std::abs(ps[i].k_f * (sim.config[st[i][0]] - ps[i].anchor));
+    worst = std::max(worst, force - limit);
+    if (limit > 0 && force >= limit * (1 - 1e-9)) ++slipping;
+    EXPECT_TRUE(std::isinf(ps[i].slip_radius));  // held again after the solve
+  }
+  std::printf("[consistent friction] %d of %zu anchors at their Coulomb bound; largest force above it %.2e N\n",
+              slipping, ps.size(), worst);
+  EXPECT_LE(worst, 1e-12);
+  EXPECT_GT(slipping, 0);
+
+  // The held-anchor scheme from the same mount, iterated: it approaches the
+  // consistent solve's result only slowly (each projection moves an anchor by
+  // its excess over μN/k_f, and the soft sliding directions hardly move back).
+  std::vector<double> distance;
+  for (const int passes : {5, 40, 200}) {
+    Model mi = model();
+    Simulator iterated(mi, options(mi, true, 1));
+    mount_and_stretch(mi, iterated, "mount");
+    iterated.options().consistent_friction = false;
+    iterated.options().anchor_iterations = passes;
+    const StepStats it = iterated.solve_static();
+    EXPECT_TRUE(it.converged);
+    double ds = 0;
+    for (int n = 0; n < num_nodes(m); ++n)
+      for (int k = 3; k < kNodeStride; ++k)
+        ds = std::max(ds, std::abs(sim.config[kNodeStride * n + k] - iterated.config[kNodeStride * n + k]));
+    std::printf("[consistent friction] held anchors, %d projections: newton %d, anchor moves %d; largest arc "
+                "difference from the consistent solve %.3e m\n", passes, it.newton_iterations, it.anchors_moved, ds);
+    distance.push_back(ds);
+  }
+  // Measured 4.2e-4, 3.6e-4, 3.1e-4 m after 5, 40, 200 projections (still
+  // about 24 anchors moving per pass at 200): closer with every count, never
+  // there.
+  EXPECT_LT(distance[1], distance[0]);
+  EXPECT_LT(distance[2], distance[1]);
 }
 
 // ---------------------------------------------------------------------------
