@@ -93,10 +93,23 @@ struct Rig {
   // Lets a clamp go (its prescribed DoFs become free, the swatch at rest),
   // settles the swatch statically and grips the clamp again where it came
   // to rest; the new state is the reference. `what` names the failure.
-  void settle_with_free(const std::vector<int>& clamp, const std::string& what) {
+  // With `frictionless`, friction holds nothing during the settle (μ = 0 in
+  // a consistent solve) and every anchor ends where its arc coordinate does:
+  // the reference is the swatch's elastic rest, not a friction-held state.
+  void settle_with_free(const std::vector<int>& clamp, const std::string& what, bool frictionless = false) {
     free(clamp);
     sim->options().static_max_iterations = 2000;
-    if (!sim->solve_static().converged) throw NumericalError(what);
+    SimulatorOptions& so = sim->options();
+    const double mu = model.material.friction_coefficient;
+    const bool consistent = so.consistent_friction;
+    if (frictionless && model.friction) {
+      model.material.friction_coefficient = 0;
+      so.consistent_friction = true;
+    }
+    const bool converged = sim->solve_static().converged;
+    model.material.friction_coefficient = mu;
+    so.consistent_friction = consistent;
+    if (!converged) throw NumericalError(what);
     sim->options().static_max_iterations = options.max_newton;
     model.layout.prescribe_nodes(clamp);
     sim->layout_changed();
@@ -842,7 +855,8 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
   // The reference is the free specimen: clamp B released and the swatch
   // relaxed (a knit is slack over a range of lengths, so "zero force" alone
   // does not fix a length), then clamp B gripped again where it came to rest.
-  rig.settle_with_free(rig.clamp_b, "release: relaxing the specimen with one clamp free did not converge");
+  rig.settle_with_free(rig.clamp_b, "release: relaxing the specimen with one clamp free did not converge",
+                       /*frictionless=*/true);
   Driver d(rig, stretch_path(rig), 0.0);
   r.curve.x_name = "strain";
   r.curve.y_name = "force_N_per_m";

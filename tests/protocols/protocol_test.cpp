@@ -331,32 +331,39 @@ TEST(Swing, CourseDirectionHangsAlongTheCoursesAndRecordsItsGravity) {
   EXPECT_NE(config.find("gravity_m_per_s2 = [-9.81, 0.0, 0.0]"), std::string::npos) << config;
 }
 
-// Stretch past sliding onset, release: friction keeps a residual strain;
-// without friction the swatch returns to its free length.
+// Stretch past sliding onset, release: friction keeps a residual strain
+// that recovery does not raise; without friction, or with friction large
+// enough that nothing slides, the swatch returns to its free length (the
+// reference: the specimen relaxed with friction holding nothing).
 TEST(Release, FrictionLeavesResidualStrain) {
   const std::vector<std::string> sets = {"protocol=release", "load_steps=10", "release_strain=0.3",
                                          "recovery_s=0.1", "hold_s=0.01"};
   const ProtocolResult on = run("garter", 6, 6, sets);
   const ProtocolResult off = run("garter", 6, 6, sets, "-friction");
-  ASSERT_TRUE(on.complete && off.complete);
-  ASSERT_TRUE(on.release && off.release);
-  std::printf("  friction on: residual strain %.4f at release, %.4f after recovery, mean sliding %.3g mm\n",
-              on.release->residual_strain_at_release, on.release->residual_strain_after_recovery,
-              1e3 * on.release->mean_sliding_m);
-  std::printf("  friction off: residual strain %.4f at release, %.4f after recovery, mean sliding %.3g mm\n",
-              off.release->residual_strain_at_release, off.release->residual_strain_after_recovery,
-              1e3 * off.release->mean_sliding_m);
-  EXPECT_GT(on.release->residual_strain_after_recovery, 0.02);
+  ProtocolOptions o;
+  for (const std::string& s : sets) set_protocol_option(o, s);
+  Material sticky = sweater();
+  sticky.friction_coefficient = 5;
+  const ProtocolResult high = run_protocol(preset_swatch("sweater", "garter", 6, 6), sticky, protocol_effects(o), o);
+  ASSERT_TRUE(on.complete && off.complete && high.complete);
+  ASSERT_TRUE(on.release && off.release && high.release);
+  for (const auto& [what, r] : {std::pair<const char*, const ProtocolResult*>{"friction on", &on},
+                                {"friction off", &off}, {"mu = 5", &high}})
+    std::printf("  %s: residual strain %.4f at release, %.4f after recovery, mean sliding %.3g mm\n", what,
+                r->release->residual_strain_at_release, r->release->residual_strain_after_recovery,
+                1e3 * r->release->mean_sliding_m);
+  EXPECT_GT(on.release->residual_strain_after_recovery, 0.05);
+  EXPECT_LE(on.release->residual_strain_after_recovery, on.release->residual_strain_at_release + 1e-3);
   EXPECT_LT(std::abs(off.release->residual_strain_after_recovery), 0.01);
+  // Measured −0.014: nothing slides (mean sliding 2e-4 mm); the loaded
+  // swatch comes back on a neighbouring equilibrium (Protocols, RT < 100 %).
+  EXPECT_LT(std::abs(high.release->residual_strain_after_recovery), 0.03);
+  EXPECT_LT(high.release->mean_sliding_m, 0.01 * on.release->mean_sliding_m);
   EXPECT_GT(on.release->recovery.size(), 50u);
 }
 
 // With consistent friction (stick and slip solved within each solve) the
-// release leaves its residual strain at once and the recovery only lets it
-// fall, as a knit's does. The held-anchor default instead lets the strain
-// rise during recovery (0.075 → 0.088 in the test above): one anchor
-// projection per step releases friction-held stress a step at a time, so its
-// recovery drifts at a rate set by the step count, not by the physics.
+// recovery only lets the residual strain fall, as a knit's does.
 TEST(Release, ConsistentFrictionResidualStrainFallsDuringRecovery) {
   const ProtocolResult r = run("garter", 6, 6,
                                {"protocol=release", "load_steps=10", "release_strain=0.3", "recovery_s=0.1",
