@@ -99,16 +99,25 @@ struct Rig {
   void settle_with_free(const std::vector<int>& clamp, const std::string& what, bool frictionless = false) {
     free(clamp);
     sim->options().static_max_iterations = 2000;
-    SimulatorOptions& so = sim->options();
-    const double mu = model.material.friction_coefficient;
-    const bool consistent = so.consistent_friction;
-    if (frictionless && model.friction) {
-      model.material.friction_coefficient = 0;
-      so.consistent_friction = true;
+    bool converged = false;
+    {
+      // μ and the friction scheme come back on every exit.
+      struct Restore {
+        Material& material;
+        SimulatorOptions& options;
+        const double mu = material.friction_coefficient;
+        const bool consistent = options.consistent_friction;
+        ~Restore() {
+          material.friction_coefficient = mu;
+          options.consistent_friction = consistent;
+        }
+      } restore{model.material, sim->options()};
+      if (frictionless && model.friction) {
+        model.material.friction_coefficient = 0;
+        sim->options().consistent_friction = true;
+      }
+      converged = sim->solve_static().converged;
     }
-    const bool converged = sim->solve_static().converged;
-    model.material.friction_coefficient = mu;
-    so.consistent_friction = consistent;
     if (!converged) throw NumericalError(what);
     sim->options().static_max_iterations = options.max_newton;
     model.layout.prescribe_nodes(clamp);
