@@ -34,5 +34,7 @@ check "unwritable output folder" "[ $rc -eq 2 ] && grep -q 'no/such/dir' '$tmp/e
 printf '[protocol]\nload_steps = "many"\n' >"$tmp/bad.toml"
 "$KNITCAL" run tensile --config "$tmp/bad.toml" 2>"$tmp/err"; rc=$?
 check "bad protocol file names file and key" "[ $rc -eq 2 ] && grep -q bad.toml '$tmp/err' && grep -q load_steps '$tmp/err'"
+"$KNITCAL" run tensile --set consistent_friction=maybe -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "bad boolean names key and value" "[ $rc -eq 2 ] && grep -q consistent_friction '$tmp/err' && grep -q maybe '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 
 exit $fail

@@ -18,6 +18,12 @@ if command -v h5ls >/dev/null; then
   check "effects recorded" "h5dump -a /effects/active '$tmp/h.h5' | grep -q gravity"
 fi
 
+"$KNITCAL" simulate --scene hang --courses 4 --wales 4 --duration 0.01 --consistent-friction --json -o "$tmp/c.h5" >"$tmp/c.json"; rc=$?
+check "hang with consistent friction" "[ $rc -eq 0 ] && grep -q '\"converged\": true' '$tmp/c.json'"
+if command -v h5dump >/dev/null; then
+  check "consistent friction recorded" "h5dump -a /config '$tmp/c.h5' | grep -q 'consistent_friction = true' && h5dump -a /config '$tmp/h.h5' | grep -q 'consistent_friction = false'"
+fi
+
 "$KNITCAL" simulate --scene relax --pattern garter --courses 3 --wales 3 --json -o "$tmp/r.h5" >"$tmp/r.json"; rc=$?
 check "relax converges" "[ $rc -eq 0 ] && grep -q '\"converged\": true' '$tmp/r.json' && grep -q '\"effects\": \"stretch,bending,jamming,wrapping,sliding\"' '$tmp/r.json'"
 
