@@ -195,10 +195,10 @@ std::vector<ProtocolPlan> make_plans(bool quick) {
     for (const char* tol : quick ? std::vector<const char*>{} : std::vector<const char*>{"1e-3", "1e-4"})
       p.settings.push_back({"tolerance", tol, {std::string("tolerance=") + tol}, n, 0, false});
     p.settings.push_back({"anchor_iterations", "3", {"anchor_iterations=3"}, n, 0, false});
-    // Friction solved to consistency within each solve: like the anchor
-    // iterations, a different friction answer, shown with its cost.
-    if (!quick) p.settings.push_back({"consistent_friction", "true", {"consistent_friction=true"}, n, 0, false});
     if (!quick) {
+      // Friction solved to consistency within each solve: like the anchor
+      // iterations, a different friction answer, shown with its cost.
+      p.settings.push_back({"consistent_friction", "true", {"consistent_friction=true"}, n, 0, false});
       for (int s : {n - 1, n, n + 1})
         p.settings.push_back({"size", std::to_string(s) + "x" + std::to_string(s), {}, s, 1, false});
     }

@@ -32,6 +32,11 @@ Vec3 contact_normal(const Topology& t, const Eigen::VectorXd& c, int node) {
   return eig.eigenvectors().col(0);
 }
 
+// μN at the node of the arc coordinate `idx`: the largest force its anchor holds.
+double coulomb_limit(const Model& model, int idx, const std::vector<double>& normal_force) {
+  return model.material.friction_coefficient * normal_force[node_of_index(idx)];
+}
+
 }  // namespace
 
 std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd& config) {
@@ -110,11 +115,10 @@ std::vector<double> normal_compression(const Model& model, const Eigen::VectorXd
 
 void set_slip_radii(Model& model, const std::vector<double>& normal_force) {
   if (!model.friction) return;
-  const double mu = model.material.friction_coefficient;
   auto& params = model.friction->params();
   const auto& stencils = model.friction->stencils();
   for (size_t i = 0; i < params.size(); ++i)
-    params[i].slip_radius = mu * normal_force[node_of_index(stencils[i][0])] / params[i].k_f;
+    params[i].slip_radius = coulomb_limit(model, stencils[i][0], normal_force) / params[i].k_f;
 }
 
 void hold_anchors(Model& model) {
@@ -126,13 +130,12 @@ AnchorUpdate project_anchors(Model& model, const Eigen::VectorXd& config,
                              const std::vector<double>& normal_force) {
   AnchorUpdate u;
   if (!model.friction) return u;
-  const double mu = model.material.friction_coefficient;
   auto& params = model.friction->params();
   const auto& stencils = model.friction->stencils();
   for (size_t i = 0; i < params.size(); ++i) {
     const int idx = stencils[i][0];
     const double s = config[idx];
-    const double limit = mu * normal_force[node_of_index(idx)];
+    const double limit = coulomb_limit(model, idx, normal_force);
     const double force = params[i].k_f * (s - params[i].anchor);
     if (std::abs(force) <= limit) continue;
     const double new_anchor = s - std::copysign(limit / params[i].k_f, force);

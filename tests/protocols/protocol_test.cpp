@@ -21,12 +21,12 @@ namespace {
 Material sweater() { return preset("sweater").material; }
 
 ProtocolResult run(const std::string& pattern, int courses, int wales, const std::vector<std::string>& sets,
-                   const std::string& effects = "") {
+                   const std::string& effects = "", const Material& material = sweater()) {
   ProtocolOptions o;
   for (const std::string& s : sets) set_protocol_option(o, s);
   Effects e = protocol_effects(o);
   if (!effects.empty()) e.apply(effects);
-  const ProtocolResult r = run_protocol(preset_swatch("sweater", pattern, courses, wales), sweater(), e, o);
+  const ProtocolResult r = run_protocol(preset_swatch("sweater", pattern, courses, wales), material, e, o);
   std::printf("%s %s %d×%d [%s] effects %s: %zu samples, %d load steps, %d Newton iterations, %d failed solves, "
               "%.2f s%s%s\n",
               to_string(o.kind).c_str(), to_string(o.direction).c_str(), courses, wales, pattern.c_str(),
@@ -340,11 +340,9 @@ TEST(Release, FrictionLeavesResidualStrain) {
                                          "recovery_s=0.1", "hold_s=0.01"};
   const ProtocolResult on = run("garter", 6, 6, sets);
   const ProtocolResult off = run("garter", 6, 6, sets, "-friction");
-  ProtocolOptions o;
-  for (const std::string& s : sets) set_protocol_option(o, s);
   Material sticky = sweater();
   sticky.friction_coefficient = 5;
-  const ProtocolResult high = run_protocol(preset_swatch("sweater", "garter", 6, 6), sticky, protocol_effects(o), o);
+  const ProtocolResult high = run("garter", 6, 6, sets, "", sticky);
   ASSERT_TRUE(on.complete && off.complete && high.complete);
   ASSERT_TRUE(on.release && off.release && high.release);
   for (const auto& [what, r] : {std::pair<const char*, const ProtocolResult*>{"friction on", &on},
