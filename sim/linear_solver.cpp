@@ -10,6 +10,8 @@ namespace knitcal {
 
 std::string LinearSolverOptions::validate() const {
   if (auto_pcg_above < 0) return "auto_pcg_above: must be ≥ 0 (got " + std::to_string(auto_pcg_above) + ")";
+  if (simplicial_below < 0)
+    return "simplicial_below: must be ≥ 0 (got " + std::to_string(simplicial_below) + ")";
   if (!(pcg_tolerance > 0 && pcg_tolerance < 1))
     return "pcg_tolerance: must be in (0, 1) (got " + std::to_string(pcg_tolerance) + ")";
   if (pcg_max_iterations < 1) return "pcg_max_iterations: must be ≥ 1";
@@ -38,7 +40,7 @@ std::string to_string(LinearSolverKind kind) {
 
 struct LinearSolver::Impl {
   using Matrix = Eigen::SparseMatrix<double>;
-  Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower> cholesky;
+  Eigen::CholmodDecomposition<Matrix, Eigen::Lower> cholesky;
   Eigen::ConjugateGradient<Matrix, Eigen::Lower, Eigen::DiagonalPreconditioner<double>> pcg;
   bool analysed = false;
   // Reuse: whether `cholesky` holds a factor, whether it is of the matrix
@@ -96,6 +98,10 @@ bool LinearSolver::factorize(const Eigen::SparseMatrix<double>& lower) {
 
 bool LinearSolver::cholesky_factorize(const Eigen::SparseMatrix<double>& lower) {
   if (!impl_->analysed_for(lower)) {
+    // Both modes are LLᵀ, so a matrix that is not positive definite fails
+    // either way (the caller regularises).
+    impl_->cholesky.setMode(lower.rows() < options_.simplicial_below ? Eigen::CholmodSimplicialLLt
+                                                                     : Eigen::CholmodSupernodalLLt);
     impl_->cholesky.analyzePattern(lower);
     impl_->analysed = true;
     impl_->rows = lower.rows();

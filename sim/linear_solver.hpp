@@ -1,6 +1,6 @@
 #pragma once
-// Sparse symmetric solves for Newton steps (MODEL.md §4): CHOLMOD supernodal
-// Cholesky with the symbolic analysis reused while the pattern is unchanged;
+// Sparse symmetric solves for Newton steps (MODEL.md §4): CHOLMOD
+// Cholesky (simplicial on small systems, supernodal on large ones) with the symbolic analysis reused while the pattern is unchanged;
 // Jacobi-preconditioned conjugate gradients; or conjugate gradients
 // preconditioned by an earlier Cholesky factor (PERFORMANCE.md: a factor
 // reused over several steps handles the stiff yarn direction that defeats a
@@ -22,6 +22,13 @@ struct LinearSolverOptions {
   // above, Jacobi-PCG needs over a thousand iterations, so Auto keeps a
   // factor and refactorises only when CG stops converging quickly).
   int auto_pcg_above = 200000;
+  // Cholesky factorisations are simplicial (row by row, no BLAS) up to this
+  // many unknowns and supernodal above. Debian's CHOLMOD opens OpenMP teams
+  // of 4 threads inside every supernodal factorisation, whatever the
+  // machine; on small systems their start-up and futex waits cost more than
+  // the dense kernels save (README, "Simulating": the crossover on this
+  // 2-core machine lies between 11 K and 19 K unknowns).
+  int simplicial_below = 12000;
   double pcg_tolerance = 1e-8;  // relative residual
   int pcg_max_iterations = 20000;
   // Reuse: CG on the current matrix, preconditioned by the last factor. When

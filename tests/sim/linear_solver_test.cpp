@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <vector>
 
+#include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <gtest/gtest.h>
 
@@ -157,6 +158,40 @@ TEST(LinearSolver, ReuseReportsAnIndefiniteMatrix) {
   EXPECT_EQ(s.factorizations(), 3);
 }
 
+// Cholesky is simplicial below simplicial_below unknowns and supernodal
+// above. Both are LLᵀ: they give the same solution, and both refuse a matrix
+// that is not positive definite — also one with a single slightly negative
+// eigenvalue, which an LDLᵀ factorisation would accept (Newton relies on the
+// refusal to fall back to the projected Hessian).
+TEST(LinearSolver, SimplicialAndSupernodalAgreeAndBothRefuseIndefiniteMatrices) {
+  const int n = 400;
+  const Matrix spd = chain(n, 1e4, 1.0, 1e-2);
+  Matrix indefinite = spd;
+  indefinite.coeffRef(n / 3, n / 3) -= 8.0;  // the soft uniform mode pulled negative
+  const Eigen::MatrixXd dense = Eigen::MatrixXd(indefinite).selfadjointView<Eigen::Lower>();
+  const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues()(0);
+  ASSERT_LT(lowest, 0.0);
+  ASSERT_GT(lowest, -0.1);  // only slightly: one negative eigenvalue near zero
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
+  Eigen::VectorXd x_simplicial, x_supernodal;
+  for (int below : {n + 1, 0}) {
+    LinearSolverOptions o;
+    o.kind = LinearSolverKind::Cholesky;
+    o.simplicial_below = below;
+    LinearSolver s(o);
+    Eigen::VectorXd& x = below > n ? x_simplicial : x_supernodal;
+    ASSERT_TRUE(s.factorize(spd)) << below;
+    ASSERT_TRUE(s.solve(b, x)) << below;
+    EXPECT_LT(relative_residual(spd, x, b), 1e-8) << below;
+    EXPECT_FALSE(s.factorize(indefinite)) << below;
+    EXPECT_FALSE(s.factorize(chain(n, 1e4, 1.0, -50.0))) << below;
+    ASSERT_TRUE(s.factorize(spd)) << below;  // and recovers on the next SPD matrix
+  }
+  std::printf("[linear] simplicial against supernodal: |dx| / |x| = %.2e\n",
+              (x_simplicial - x_supernodal).norm() / x_supernodal.norm());
+  EXPECT_LT((x_simplicial - x_supernodal).norm() / x_supernodal.norm(), 1e-9);
+}
+
 TEST(LinearSolver, NamesAndOptions) {
   EXPECT_EQ(parse_linear_solver("reuse", "--linear-solver", "linear_solver"), LinearSolverKind::Reuse);
   EXPECT_EQ(to_string(LinearSolverKind::Reuse), "reuse");
@@ -165,6 +200,9 @@ TEST(LinearSolver, NamesAndOptions) {
   EXPECT_EQ(o.validate(), "");
   o.reuse_max_iterations = 0;
   EXPECT_NE(o.validate().find("reuse_max_iterations"), std::string::npos);
+  o = LinearSolverOptions{};
+  o.simplicial_below = -1;
+  EXPECT_NE(o.validate().find("simplicial_below"), std::string::npos);
 }
 
 }  // namespace
