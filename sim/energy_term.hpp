@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
@@ -67,6 +68,10 @@ class EnergyTerm {
 // 4.4 % of the cycles, none after).
 template <int N>
 Mat<N> project_psd(const Mat<N>& h) {
+  // A positive definite matrix is its own projection, and a Cholesky
+  // factorisation (N³/6 flops) tells it far more cheaply than the
+  // eigendecomposition (README, "Simulating").
+  if (Eigen::LLT<Mat<N>>(h).info() == Eigen::Success) return h;
   Eigen::SelfAdjointEigenSolver<Mat<N>> eig(h);
   Vec<N> d = eig.eigenvalues();
   if (d.minCoeff() >= 0) return h;
