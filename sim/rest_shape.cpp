@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include <Eigen/Dense>
@@ -195,8 +196,12 @@ RestShapeResult measure_rest_shape(const SwatchSpec& spec, const Topology& t,
     rebuilt.loop_height_m = H;
     rebuilt.loop_shape = res.shape;
     rebuilt.yarn_length_per_stitch_m.reset();
-    const Swatch sw = build_swatch(rebuilt);
-    res.shape_yarn_length_per_stitch_m = interior_yarn_per_stitch(sw.topology, sw.config, border);
+    try {
+      const Swatch sw = build_swatch(rebuilt);
+      res.shape_yarn_length_per_stitch_m = interior_yarn_per_stitch(sw.topology, sw.config, border);
+    } catch (const InputError&) {
+      res.shape_yarn_length_per_stitch_m = std::numeric_limits<double>::quiet_NaN();
+    }
   }
   const Swatch layout = build_swatch(spec);
   res.layout_yarn_length_per_stitch_m = interior_yarn_per_stitch(layout.topology, layout.config, border);

@@ -88,7 +88,10 @@ struct RestShapeResult {
   double width_shrinkage = 0, height_shrinkage = 0;
   double yarn_length_per_stitch_m = 0;         // relaxed interior, material
   double layout_yarn_length_per_stitch_m = 0;  // the input layout's, material
-  double shape_yarn_length_per_stitch_m = 0;   // the compensated layout's own (chords)
+  // The compensated layout's own (chords); NaN when the mean shape gives no
+  // valid layout (a degenerate wrapping triangle), which only building a
+  // swatch from it reports as an error.
+  double shape_yarn_length_per_stitch_m = 0;
   int relax_iterations = 0;   // Newton iterations (all passes)
   double residual = 0;        // final force-scaled residual (last pass)
   bool converged = false;     // every pass's static solve converged
