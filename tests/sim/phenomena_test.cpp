@@ -369,7 +369,7 @@ const CompensationFigures& compensation() {
   return figures;
 }
 
-// Compensation reduces the size change clearly (measured: width +105 % → −4.7 %).
+// Compensation reduces the size change clearly (measured: width +105 % → −9.8 %).
 TEST(Phenomena, RestShapeCompensationReducesSizeChange) {
   const CompensationFigures& f = compensation();
   ASSERT_TRUE(f.converged);
@@ -382,7 +382,7 @@ TEST(Phenomena, RestShapeCompensationReducesSizeChange) {
 }
 
 // Known to fail with the current model (README, open findings): the
-// compensated garter still changes width by −4.7 %, against the 2 % target.
+// compensated garter still changes width by −9.8 %, against the 2 % target.
 TEST(Phenomena, DISABLED_RestShapeCompensationKeepsSizeWithin2Percent) {
   const CompensationFigures& f = compensation();
   ASSERT_TRUE(f.converged);
