@@ -1,6 +1,7 @@
 #pragma once
-// Sparse symmetric solves for Newton steps (MODEL.md §4): CHOLMOD
-// Cholesky (simplicial on small systems, supernodal on large ones) with the symbolic analysis reused while the pattern is unchanged;
+// Sparse symmetric solves for Newton steps (MODEL.md §4): CHOLMOD Cholesky
+// (simplicial on small systems, supernodal on large ones) with the symbolic
+// analysis reused while the pattern is unchanged;
 // Jacobi-preconditioned conjugate gradients; or conjugate gradients
 // preconditioned by an earlier Cholesky factor (PERFORMANCE.md: a factor
 // reused over several steps handles the stiff yarn direction that defeats a
