@@ -26,7 +26,7 @@ struct AnchorUpdate {
 
 // The consistent scheme (SimulatorOptions::consistent_friction): each
 // anchor's slip radius becomes μN/k_f for the coming solve, so that the solve
-// itself finds stick or slip (energies/friction.hpp); held_anchors() puts the
+// itself finds stick or slip (energies/friction.hpp); hold_anchors() puts the
 // radii back to ∞ (anchors held, the paper's scheme).
 void set_slip_radii(Model& model, const std::vector<double>& normal_force);
 void hold_anchors(Model& model);
