@@ -119,6 +119,14 @@ class StencilTerm final : public EnergyTerm {
     full_.push_back(full);
     params_.push_back(p);
   }
+  // Removes every instance (a family whose instances change between solves,
+  // such as yarn contact's candidate pairs); bind() must follow.
+  void clear() {
+    full_.clear();
+    params_.clear();
+    free_.clear();
+    offsets_.clear();
+  }
   const std::vector<std::array<int, N>>& stencils() const { return full_; }
   std::vector<Params>& params() { return params_; }
   const std::vector<Params>& params() const { return params_; }

@@ -46,6 +46,7 @@ constexpr std::string_view kGravityKey = "gravity_m_per_s2";
 // Optional in files (a model option added after the material format; a
 // file without it, preset or not, keeps the default 0).
 constexpr std::string_view kWrappingFloorKey = "wrapping_degenerate_floor";
+constexpr std::string_view kYarnContactKey = "yarn_contact_stiffness_N";
 
 std::optional<FieldIssue> first_issue(const Material& m) {
   for (const auto& f : kScalars) {
@@ -80,6 +81,9 @@ std::optional<FieldIssue> first_issue(const Material& m) {
             m.wrapping_degenerate_floor >= 0 && m.wrapping_degenerate_floor <= 1, "must lie in [0, 1]"),
       positive("stitch_length_stiffness_N", m.stitch_length_stiffness_N),
       positive("loop_contact_stiffness_N", m.loop_contact_stiffness_N),
+      check(kYarnContactKey, m.yarn_contact_stiffness_N,
+            m.yarn_contact_stiffness_N >= 0 && std::isfinite(m.yarn_contact_stiffness_N),
+            "must be finite and non-negative"),
       positive("friction_stiffness_N_per_m", m.friction_stiffness_N_per_m),
       non_negative("friction_coefficient", m.friction_coefficient),
       non_negative("rayleigh_alpha_per_s", m.rayleigh_alpha_per_s),
@@ -95,6 +99,7 @@ std::vector<std::string_view> known_keys() {
   for (const auto& f : kScalars) keys.push_back(f.key);
   keys.push_back(kGravityKey);
   keys.push_back(kWrappingFloorKey);
+  keys.push_back(kYarnContactKey);
   return keys;
 }
 
@@ -108,6 +113,7 @@ std::string Material::to_toml() const {
   for (const auto& f : kScalars) out += std::string(f.key) + " = " + format_double(this->*f.member) + "\n";
   out += std::string(kGravityKey) + " = " + toml_util::format_vec3(gravity_m_per_s2) + "\n";
   out += std::string(kWrappingFloorKey) + " = " + format_double(wrapping_degenerate_floor) + "\n";
+  out += std::string(kYarnContactKey) + " = " + format_double(yarn_contact_stiffness_N) + "\n";
   return out;
 }
 
@@ -131,6 +137,7 @@ Material parse_material_toml(const std::string& text, const std::string& source)
   else if (!preset_name)
     r.missing(kGravityKey);
   if (auto x = r.number(kWrappingFloorKey)) m.wrapping_degenerate_floor = *x;
+  if (auto x = r.number(kYarnContactKey)) m.yarn_contact_stiffness_N = *x;
 
   if (auto issue = first_issue(m)) {
     const toml::node* given = r.node(issue->field);

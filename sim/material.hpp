@@ -21,6 +21,10 @@ struct Material {
   double wrapping_degenerate_floor = 0.0;
   double stitch_length_stiffness_N = 10.0;   // k_l
   double loop_contact_stiffness_N = 10.0;    // k_c
+  // Yarn–yarn contact between segments that share no stitch (an extension
+  // beyond the paper's model, sim/yarn_contact.hpp): 0 turns it off.
+  // Optional in files (default 0).
+  double yarn_contact_stiffness_N = 0.0;     // k_y
   double friction_stiffness_N_per_m = 1e3;   // k_f
   double friction_coefficient = 0.3;         // μ
   double rayleigh_alpha_per_s = 10.0;        // α

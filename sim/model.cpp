@@ -1,4 +1,5 @@
 #include "sim/model.hpp"
+#include "sim/yarn_contact.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -19,7 +20,8 @@ std::array<int, 8> segment_stencil(const Segment& s) {
 }  // namespace
 
 // The reductions of energy_term.hpp: stretch sees (x_b − x_a, s_b − s_a);
-// bending (x_b − x_a, x_c − x_b, s_c − s_a); wrapping (x1 − x0, x4 − x0, x1 − x3).
+// bending (x_b − x_a, x_c − x_b, s_c − s_a); wrapping (x1 − x0, x4 − x0, x1 − x3);
+// yarn contact (a1 − a0, b0 − a0, b1 − a0).
 Eigen::Matrix<double, 4, 8> stretch_reduction() {
   Eigen::Matrix<double, 4, 8> j = Eigen::Matrix<double, 4, 8>::Zero();
   for (int k = 0; k < 3; ++k) {
@@ -44,6 +46,16 @@ Eigen::Matrix<double, 7, 11> bending_reduction() {
   return j;
 }
 
+Eigen::Matrix<double, 9, 12> yarn_contact_reduction() {
+  Eigen::Matrix<double, 9, 12> j = Eigen::Matrix<double, 9, 12>::Zero();
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) {
+      j(3 * r + k, k) = -1;
+      j(3 * r + k, 3 * (r + 1) + k) = 1;
+    }
+  return j;
+}
+
 Eigen::Matrix<double, 9, 12> wrapping_reduction() {
   Eigen::Matrix<double, 9, 12> j = Eigen::Matrix<double, 9, 12>::Zero();
   for (int k = 0; k < 3; ++k) {
@@ -65,6 +77,8 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
   const double radius = m.swatch.spec.yarn_radius_m;
   m.terms.clear();
   m.friction = nullptr;
+  m.yarn_contact = nullptr;
+  m.yarn_contact_pairs.clear();
   m.segment_stencils.clear();
   for (const Segment& s : t.segments) m.segment_stencils.push_back(segment_stencil(s));
 
@@ -140,6 +154,13 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
       }
     m.friction = term.get();
     m.terms.push_back(std::move(term));
+  }
+  if (mat.yarn_contact_stiffness_N > 0) {
+    auto term = std::make_unique<YarnContactTerm>("yarn_contact", &energies::yarn_contact,
+                                                  yarn_contact_reduction());
+    m.yarn_contact = term.get();
+    m.terms.push_back(std::move(term));
+    update_yarn_contacts(m, config);
   }
 }
 

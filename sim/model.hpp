@@ -15,6 +15,7 @@
 #include "sim/energies/loop_contact.hpp"
 #include "sim/energies/stitch_length.hpp"
 #include "sim/energies/stretch.hpp"
+#include "sim/energies/yarn_contact.hpp"
 #include "sim/energies/wrapping.hpp"
 #include "sim/energy_term.hpp"
 #include "sim/material.hpp"
@@ -29,6 +30,7 @@ using WrappingTerm = StencilTerm<12, energies::WrappingParams, 9>;
 using StitchLengthTerm = StencilTerm<2, energies::StitchLengthParams>;
 using LoopContactTerm = StencilTerm<2, energies::LoopContactParams>;
 using FrictionTerm = StencilTerm<1, energies::FrictionParams>;
+using YarnContactTerm = StencilTerm<12, energies::YarnContactParams, 9>;
 
 struct Model {
   Swatch swatch;
@@ -38,6 +40,10 @@ struct Model {
   std::vector<std::unique_ptr<EnergyTerm>> terms;
   // Typed views of the families that later stages update (null when off).
   FrictionTerm* friction = nullptr;
+  // Yarn–yarn contact (sim/yarn_contact.hpp; null unless the material's
+  // stiffness is > 0) and its current segment pairs.
+  YarnContactTerm* yarn_contact = nullptr;
+  std::vector<std::array<int, 2>> yarn_contact_pairs;
   // The wrapping pairs of the swatch (with their rest-angle signs), computed
   // once from the layout.
   std::vector<WrappingPair> wrapping;
@@ -56,6 +62,7 @@ struct Model {
 Eigen::Matrix<double, 4, 8> stretch_reduction();
 Eigen::Matrix<double, 7, 11> bending_reduction();
 Eigen::Matrix<double, 9, 12> wrapping_reduction();
+Eigen::Matrix<double, 9, 12> yarn_contact_reduction();
 
 // Builds the model. Yarn stretch uses k_s = Y π R²; loop contact acts on
 // every non-contact segment with d = min(2R, its layout material length), so

@@ -7,6 +7,7 @@
 #include "sim/configuration.hpp"
 #include "sim/errors.hpp"
 #include "sim/friction_model.hpp"
+#include "sim/yarn_contact.hpp"
 
 namespace knitcal {
 
@@ -149,6 +150,10 @@ void Simulator::layout_changed() {
   solver_.reset();
 }
 
+void Simulator::refresh_yarn_contacts() {
+  if (update_yarn_contacts(model_, config)) layout_changed();
+}
+
 EnergyBreakdown Simulator::energy() {
   EnergyBreakdown b;
   const AssemblyResult r = assembler_.assemble(config, Need::Value, nullptr);
@@ -167,6 +172,7 @@ EnergyBreakdown Simulator::energy() {
 }
 
 bool Simulator::try_step(double h, StepStats& stats) {
+  refresh_yarn_contacts();
   const DofLayout& layout = model_.layout;
   const Eigen::VectorXd q_n = layout.gather(config);
   const Eigen::VectorXd v_n = layout.gather(velocity);
@@ -347,6 +353,7 @@ StepStats Simulator::relax_flow(int steps, double h0, double growth) {
 
 StepStats Simulator::solve_static() {
   const auto t0 = Clock::now();
+  refresh_yarn_contacts();
   StepStats stats;
   const DofLayout& layout = model_.layout;
   const Eigen::VectorXd config_start = config;

@@ -86,6 +86,10 @@ class Simulator {
 
   // Call after prescribing or releasing DoFs in model().layout.
   void layout_changed();
+  // Re-finds the yarn-contact pairs at config (sim/yarn_contact.hpp) and
+  // rebuilds the pattern when they changed; every static solve and time
+  // step starts with it. No-op when yarn contact is off.
+  void refresh_yarn_contacts();
 
   // One dynamic step of (at most) the nominal size, with retries. Prescribed
   // entries move by velocity·h during the step. Throws NumericalError when

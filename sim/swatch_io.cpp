@@ -171,6 +171,8 @@ void write_model(h5::File& f, const Model& model, const Eigen::VectorXd& config,
   f.attr("/parameters", "wrapping_rest_angle", m.wrapping_rest_angle_rad, "rad");
   f.attr("/parameters", "stitch_length_stiffness", m.stitch_length_stiffness_N, "N");
   f.attr("/parameters", "loop_contact_stiffness", m.loop_contact_stiffness_N, "N");
+  f.attr("/parameters", "wrapping_degenerate_floor", m.wrapping_degenerate_floor, "1");
+  f.attr("/parameters", "yarn_contact_stiffness", m.yarn_contact_stiffness_N, "N");
   f.attr("/parameters", "friction_stiffness", m.friction_stiffness_N_per_m, "N/m");
   f.attr("/parameters", "friction_coefficient", m.friction_coefficient, "1");
   f.attr("/parameters", "rayleigh_alpha", m.rayleigh_alpha_per_s, "1/s");

@@ -45,7 +45,7 @@ Vec3 random_vec(std::mt19937_64& rng, double s) {
   return Vec3(uniform(rng, -s, s), uniform(rng, -s, s), uniform(rng, -s, s));
 }
 
-TEST(Reduction, StretchBendingWrappingHessiansFactorThroughTheirReductions) {
+TEST(Reduction, StretchBendingWrappingAndContactHessiansFactorThroughTheirReductions) {
   check<8, 4>(stretch_reduction(), &energies::stretch, energies::StretchParams{17.7},
               [](std::mt19937_64& r) {
                 Vec<8> q;
@@ -79,6 +79,17 @@ TEST(Reduction, StretchBendingWrappingHessiansFactorThroughTheirReductions) {
                  return q;
                },
                "wrapping");
+  // Yarn contact: crossing segments closer than D (the other samples are
+  // separated, H = 0, which the check also covers).
+  check<12, 9>(yarn_contact_reduction(), &energies::yarn_contact, energies::YarnContactParams{10.0, 1.5e-3},
+               [](std::mt19937_64& r) {
+                 Vec<12> q;
+                 const Vec3 a = random_vec(r, 1e-3), b = a + random_vec(r, 1e-3) * 0.5;
+                 q << a - random_vec(r, 1e-3), a + random_vec(r, 1e-3), b - random_vec(r, 1e-3),
+                     b + random_vec(r, 1e-3);
+                 return q;
+               },
+               "yarn_contact");
 }
 
 }  // namespace

@@ -75,6 +75,7 @@ void expect_same(const Material& a, const Material& b) {
   EXPECT_EQ(a.rayleigh_beta_s, b.rayleigh_beta_s);
   EXPECT_EQ(a.gravity_m_per_s2, b.gravity_m_per_s2);
   EXPECT_EQ(a.wrapping_degenerate_floor, b.wrapping_degenerate_floor);
+  EXPECT_EQ(a.yarn_contact_stiffness_N, b.yarn_contact_stiffness_N);
 }
 
 // A complete, valid [material] table with one line replaced or dropped.
@@ -216,6 +217,19 @@ TEST(MaterialToml, WrappingDegenerateFloorIsOptionalAndChecked) {
                "1.5");
   expect_error("floor_nan.toml", full_material() + "wrapping_degenerate_floor = nan\n",
                "material.wrapping_degenerate_floor", "nan");
+}
+
+// yarn_contact_stiffness_N is optional (default 0: no yarn contact),
+// round-trips, and must be finite and non-negative.
+TEST(MaterialToml, YarnContactStiffnessIsOptionalAndChecked) {
+  EXPECT_EQ(load_material_file(write_file("contactless.toml", full_material())).yarn_contact_stiffness_N, 0.0);
+  const Material m = parse_material_toml("[material]\npreset = \"sweater\"\nyarn_contact_stiffness_N = 10\n", "f.toml");
+  EXPECT_EQ(m.yarn_contact_stiffness_N, 10.0);
+  expect_same(parse_material_toml(m.to_toml(), "round.toml"), m);
+  expect_error("contact.toml", full_material() + "yarn_contact_stiffness_N = -1\n", "material.yarn_contact_stiffness_N",
+               "-1");
+  expect_error("contact_inf.toml", full_material() + "yarn_contact_stiffness_N = inf\n",
+               "material.yarn_contact_stiffness_N", "inf");
 }
 
 TEST(MaterialToml, IgnoresOtherTopLevelTables) {

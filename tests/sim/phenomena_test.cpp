@@ -11,6 +11,7 @@
 // Relaxed swatches are cached per process, so running the whole file relaxes
 // each pattern once (≈ 40–60 s on two cores); run alone, each test relaxes
 // what it needs.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -27,6 +28,7 @@
 #include "sim/scenes.hpp"
 #include "sim/simulator.hpp"
 #include "sim/swatch.hpp"
+#include "sim/yarn_contact.hpp"
 
 namespace knitcal {
 namespace {
@@ -47,10 +49,10 @@ struct Relaxed {
 };
 
 // Relaxes `spec` with the relax scene (as `knitcal simulate --scene relax`).
-const Relaxed& relax(const std::string& key, const SwatchSpec& spec) {
+const Relaxed& relax(const std::string& key, const SwatchSpec& spec, const Material& material = sweater()) {
   static std::map<std::string, Relaxed> cache;
   if (auto it = cache.find(key); it != cache.end()) return it->second;
-  Model model = build_model(build_swatch(spec), sweater(), scene_effects(Scene::Relax));
+  Model model = build_model(build_swatch(spec), material, scene_effects(Scene::Relax));
   SimulatorOptions opt;
   opt.newton.force_scale = characteristic_force(model);
   Simulator sim(model, opt);
@@ -388,6 +390,62 @@ TEST(Phenomena, DISABLED_RestShapeCompensationKeepsSizeWithin2Percent) {
   ASSERT_TRUE(f.converged);
   EXPECT_LT(std::abs(f.change[1][0][0]), 0.02) << "compensated swatch changes width";
   EXPECT_LT(std::abs(f.change[1][0][1]), 0.02) << "compensated swatch changes height";
+}
+
+// ---------------------------------------------------------------------------
+// The same garter with the optional yarn contact (sim/yarn_contact.hpp,
+// k_y = 10 N), its figures for phenomena 1 and 3 printed next to those
+// above. The relaxed garter's yarns do not pass through each other, with or
+// without the term: no eligible pair of segments ends within its contact
+// distance (measured: the closest at 1.60 of it without, 1.60 with), so the
+// term is inactive at the relaxed state and cannot be what makes garter
+// twist or compensation miss; the figures move (flatness 0.1207 against
+// 0.1225, compensated width −8.0 % against −9.8 %) only because the relax
+// takes another path (README, Status).
+TEST(Phenomena, GarterWithYarnContact) {
+  Material contact = sweater();
+  contact.yarn_contact_stiffness_N = 10;
+  const Relaxed& plain = relax("garter+contact", sweater_spec("garter"), contact);
+  ASSERT_TRUE(plain.stats.converged);
+  const Curl k = measure_curl(plain.topology, plain.config);
+  std::printf("With yarn contact (k_y = 10 N), garter %d×%d:\n", kCourses, kWales);
+  print_curl("garter", k);
+  // Eligible pairs of segments within 2R at the end of the relax, and the
+  // closest relative to its contact distance min(2R, layout distance).
+  const Model m = build_model(build_swatch(plain.spec), contact, scene_effects(Scene::Relax));
+  const double two_r = 2 * plain.spec.yarn_radius_m;
+  auto closest = [&](const Relaxed& r, int& pairs) {
+    double worst = 1e9;
+    pairs = 0;
+    for (const auto& pr : yarn_contact_candidates(m, r.config, 3 * two_r)) {
+      const Segment &a = m.topology().segments[pr[0]], &b = m.topology().segments[pr[1]];
+      auto dist = [&](const Eigen::VectorXd& c) {
+        return energies::segment_distance(node_position(c, a.a.node), node_position(c, a.b.node),
+                                          node_position(c, b.a.node), node_position(c, b.b.node));
+      };
+      const double d0 = std::min(two_r, dist(r.layout));
+      if (d0 <= 1e-3 * two_r) continue;
+      worst = std::min(worst, dist(r.config) / d0);
+      ++pairs;
+    }
+    return worst;
+  };
+  int n_off = 0, n_on = 0;
+  const double off = closest(relax("garter", sweater_spec("garter")), n_off), on = closest(plain, n_on);
+  std::printf("  eligible pairs within 3·2R: %d without contact (closest at %.3f of its contact distance), %d with "
+              "(closest %.3f)\n", n_off, off, n_on, on);
+  EXPECT_GT(off, 1.0) << "the relaxed garter's yarns overlap without yarn contact";
+  EXPECT_GT(on, 1.0) << "the relaxed garter's yarns overlap with yarn contact";
+
+  RestShapeOptions ro;
+  const RestShapeResult rs = compensate_rest_shape(plain.spec, contact, ro);
+  const Relaxed& comp = relax("garter-compensated+contact", compensated_spec(plain.spec, rs), contact);
+  ASSERT_TRUE(comp.stats.converged);
+  for (int border : {2, 0}) {
+    const GridSize a = grid_size(comp.topology, comp.layout, border), b = grid_size(comp.topology, comp.config, border);
+    std::printf("  compensated border %d: across %+.2f %%, along %+.2f %%\n", border, 100 * (b.across / a.across - 1),
+                100 * (b.along / a.along - 1));
+  }
 }
 
 }  // namespace

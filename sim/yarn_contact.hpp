@@ -1,0 +1,43 @@
+#pragma once
+// Yarn–yarn contact between yarn segments (an extension beyond the paper's
+// model, off unless the material's yarn_contact_stiffness_N is > 0).
+//
+// The paper's persistent stitch contacts and loop contact keep yarns apart
+// only at the stitches and along a pass; elsewhere centrelines may pass
+// through each other (measured on the 5 × 5 acrylic-garter swatch: README,
+// *Open findings*). This term adds the penalty of energies/yarn_contact.hpp
+// between pairs of segments that come closer than the contact distance D:
+//  * Pairs: segments that share no node and are not joined through a third
+//    segment (one sharing a node with each: the neighbours at a stitch or
+//    along a pass, which stitch length, loop contact and bending govern).
+//  * D = min(2R, the pair's distance in the layout), as loop contact does
+//    for its distance: the term is inactive in the layout, a layout that
+//    already overlaps is not pushed apart, and an overlap cannot deepen.
+//  * Candidate pairs (closer than D + R) are found with a uniform grid at
+//    the start of every static solve and time step and held fixed during it,
+//    so that Newton sees one smooth energy; a pair that closes from farther
+//    than R within one solve is caught at the next. A changed pair set
+//    rebuilds the Hessian pattern (Simulator::layout_changed).
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "sim/energies/yarn_contact.hpp"
+#include "sim/types.hpp"
+
+namespace knitcal {
+
+struct Model;
+
+// Segment pairs (i < j, indices into topology.segments) that may touch:
+// eligible as above and within `reach` of each other in `config`.
+std::vector<std::array<int, 2>> yarn_contact_candidates(const Model& model, const Eigen::VectorXd& config,
+                                                        double reach);
+
+// Refreshes the yarn-contact term's pairs from `config`; returns whether the
+// set changed (then the caller must rebuild the assembler's pattern). No-op
+// (false) when the term is off.
+bool update_yarn_contacts(Model& model, const Eigen::VectorXd& config);
+
+}  // namespace knitcal
