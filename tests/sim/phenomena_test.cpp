@@ -254,6 +254,34 @@ TEST(Phenomena, StockinetteCurlsGarterMuchLess) {
   EXPECT_LT(curl_ga, 0.25 * curl_st) << "garter curls about as much as stockinette";
 }
 
+// Phenomenon 1 at two other sizes (6 × 6 and 10 × 10). What holds at every
+// size measured (6, 8, 10, 12): stockinette's rows and columns turn in
+// opposite senses and it is less flat than garter. What does not: "garter
+// curls much less" — its rows turn by 0.68 rad (6 × 6) and 1.04 rad
+// (10 × 10) on average against stockinette's 0.98 and 1.25 (at 8 × 8: 0.11
+// against 2.06; 12 × 12, one run of a temporary build: 0.56 against 3.80),
+// because the relaxed garter lands on a rolled or twisted member of its
+// family of nearly degenerate shapes (README, Status). Printed, not asserted.
+TEST(Phenomena, StockinetteCurlsInOppositeSensesAtOtherSizes) {
+  for (int n : {6, 10}) {
+    const std::string tag = std::to_string(n);
+    const Relaxed& st = relax("stockinette" + tag, sweater_spec("stockinette", n, n));
+    const Relaxed& ga = relax("garter" + tag, sweater_spec("garter", n, n));
+    ASSERT_TRUE(st.stats.converged && ga.stats.converged);
+    const Curl ks = measure_curl(st.topology, st.config), kg = measure_curl(ga.topology, ga.config);
+    std::printf("Phenomenon 1 (relaxed %d×%d, sweater):\n", n, n);
+    print_curl("stockinette", ks);
+    print_curl("garter", kg);
+    const double curl_st = std::max(std::abs(ks.rows), std::abs(ks.cols));
+    const double curl_ga = std::max(std::abs(kg.rows), std::abs(kg.cols));
+    std::printf("  largest mean turning: stockinette %.3f rad, garter %.3f rad (ratio %.2f); flatness ratio %.2f\n",
+                curl_st, curl_ga, curl_ga / curl_st, ks.all.flatness / kg.all.flatness);
+    EXPECT_GT(curl_st, M_PI / 4) << n << "×" << n << ": stockinette's edges do not roll";
+    EXPECT_LT(ks.rows * ks.cols, 0) << n << "×" << n << ": stockinette's rows and columns do not curl in opposite senses";
+    EXPECT_GT(ks.all.flatness, 1.2 * kg.all.flatness) << n << "×" << n << ": stockinette is about as flat as garter";
+  }
+}
+
 // ---------------------------------------------------------------------------
 // 2. 2×2 rib relaxes narrower across the wales than garter.
 //
