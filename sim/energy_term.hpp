@@ -183,7 +183,9 @@ class StencilTerm final : public EnergyTerm {
         if (want_g)
           for (int k = 0; k < N; ++k)
             if (free_[i][k] >= 0) local_g[free_[i][k]] += e.gradient[k];
-        if (want_h) {
+        // An instance out of contact has H = 0 exactly: nothing to project
+        // or scatter (yarn contact's candidate pairs, inactive loop contacts).
+        if (want_h && !e.hessian.isZero(0.0)) {
           const Mat<N> h = project ? projected(e.hessian) : e.hessian;
           const int* off = &offsets_[static_cast<size_t>(i) * N * N];
           for (int a = 0; a < N; ++a)
