@@ -10,6 +10,7 @@
 #include <random>
 
 #include "tests/support/finite_difference.hpp"
+#include "tests/support/random.hpp"
 
 namespace {
 
@@ -18,13 +19,12 @@ using knitcal::Need;
 using knitcal::Vec;
 using knitcal::energies::friction;
 using knitcal::energies::FrictionParams;
+using knitcal::testing::pow2_step;
 using knitcal::testing::EnergyFn;
 using knitcal::testing::max_relative_error;
 
 constexpr double kF = 1e3;  // k_f, N/m
 constexpr double kTol = 1e-6;
-
-double pow2_step(double x) { return std::ldexp(1.0, std::ilogb(x)); }
 
 TEST(Friction, DerivativesMatchFiniteDifferencesAtRandomConfigurations) {
   std::mt19937_64 rng(0xf41c'0001);

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "tests/support/finite_difference.hpp"
+#include "tests/support/random.hpp"
 
 namespace {
 
@@ -19,14 +20,13 @@ using knitcal::Vec;
 using knitcal::Vec3;
 using knitcal::energies::gravity;
 using knitcal::energies::GravityParams;
+using knitcal::testing::Rng;
+using knitcal::testing::pow2_step;
 using knitcal::testing::EnergyFn;
 using knitcal::testing::max_relative_error;
 
 constexpr double kRho = 5e-4;  // kg/m (MODEL.md §3)
 constexpr double kTol = 1e-6;
-
-// Largest power of two ≤ x: q ± h and q ± h/2 are then exact.
-double pow2_step(double x) { return std::ldexp(1.0, std::ilogb(x)); }
 
 struct FdError {
   double gradient = 0, hessian = 0;
@@ -49,17 +49,6 @@ FdError fd_error(const EnergyFn<N>& f, const Vec<N>& q0, const Vec<N>& step) {
   const LocalEnergy<N> e = f(q0, Need::Hessian);
   return {max_relative_error(e.gradient, g_fd), max_relative_error(e.hessian, H_fd)};
 }
-
-struct Rng {
-  std::mt19937_64 engine;
-  explicit Rng(unsigned long long seed) : engine(seed) {}
-  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(engine); }
-  double log_uniform(double a, double b) { return std::exp(uniform(std::log(a), std::log(b))); }
-  Vec3 point(double half_width) {
-    return Vec3(uniform(-half_width, half_width), uniform(-half_width, half_width),
-                uniform(-half_width, half_width));
-  }
-};
 
 Vec<8> random_segment(Rng& rng) {
   const Vec3 x_a = rng.point(5e-3);

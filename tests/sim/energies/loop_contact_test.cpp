@@ -10,6 +10,7 @@
 #include <random>
 
 #include "tests/support/finite_difference.hpp"
+#include "tests/support/random.hpp"
 
 namespace {
 
@@ -18,6 +19,8 @@ using knitcal::Need;
 using knitcal::Vec;
 using knitcal::energies::loop_contact;
 using knitcal::energies::LoopContactParams;
+using knitcal::testing::Rng;
+using knitcal::testing::pow2_step;
 using knitcal::testing::EnergyFn;
 using knitcal::testing::max_relative_error;
 
@@ -26,14 +29,6 @@ constexpr double kD = 1.5e-3;  // d = 2R, sweater preset, m
 constexpr double kTol = 1e-6;
 const LoopContactParams kParams{kC, kD};
 const EnergyFn<2> kContact = [](const Vec<2>& q, Need need) { return loop_contact(q, kParams, need); };
-
-double pow2_step(double x) { return std::ldexp(1.0, std::ilogb(x)); }
-
-struct Rng {
-  std::mt19937_64 engine;
-  explicit Rng(unsigned long long seed) : engine(seed) {}
-  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(engine); }
-};
 
 struct FdError {
   double gradient, hessian;

@@ -16,22 +16,8 @@
 
 #include <Eigen/Eigenvalues>
 
-// Counts global allocations so a test can show that an evaluation makes none.
-// (GCC flags malloc/free inside replaced operator new/delete as a mismatch
-// once it inlines them into a new/delete pair; here they match by design.)
-namespace {
-std::atomic<long> g_allocations{0};
-}
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* ptr = std::malloc(n ? n : 1)) return ptr;
-  throw std::bad_alloc();
-}
-void operator delete(void* ptr) noexcept { std::free(ptr); }
-void operator delete(void* ptr, std::size_t) noexcept { std::free(ptr); }
-#pragma GCC diagnostic pop
+#include "tests/support/count_allocations.hpp"
+#include "tests/support/random.hpp"
 
 namespace {
 
@@ -39,19 +25,9 @@ using knitcal::Mat;
 using knitcal::Vec;
 using knitcal::Vec3;
 using knitcal::energies::segment_mass;
+using knitcal::testing::Rng;
 
 constexpr double kRho = 5e-4;  // kg/m
-
-struct Rng {
-  std::mt19937_64 engine;
-  explicit Rng(unsigned long long seed) : engine(seed) {}
-  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(engine); }
-  double log_uniform(double a, double b) { return std::exp(uniform(std::log(a), std::log(b))); }
-  Vec3 point(double half_width) {
-    return Vec3(uniform(-half_width, half_width), uniform(-half_width, half_width),
-                uniform(-half_width, half_width));
-  }
-};
 
 // A segment with material length L ~ 0.3–3 mm and stretch |w| = l/L in 0.3–2.
 Vec<8> random_segment(Rng& rng) {
@@ -214,11 +190,11 @@ TEST(SegmentMass, EvaluationDoesNotAllocate) {
   Rng rng(0x3a55'0006);
   const Vec<8> q = random_segment(rng);
   double sink = 0;
-  const long before = g_allocations.load();
+  const long before = knitcal::testing::g_allocations.load();
   for (int i = 0; i < 100; ++i) sink += segment_mass(q, kRho)(3, 3);
-  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_EQ(knitcal::testing::g_allocations.load(), before);
   std::vector<double> probe(16, sink);  // the counter does see allocations
-  EXPECT_GT(g_allocations.load(), before);
+  EXPECT_GT(knitcal::testing::g_allocations.load(), before);
   EXPECT_EQ(probe[0], sink);
 }
 

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "tests/support/finite_difference.hpp"
+#include "tests/support/random.hpp"
 
 namespace {
 
@@ -18,19 +19,13 @@ using knitcal::Need;
 using knitcal::Vec;
 using knitcal::energies::stitch_length;
 using knitcal::energies::StitchLengthParams;
+using knitcal::testing::Rng;
+using knitcal::testing::pow2_step;
 using knitcal::testing::EnergyFn;
 using knitcal::testing::max_relative_error;
 
 constexpr double kL = 10.0;  // k_l, N
 constexpr double kTol = 1e-6;
-
-double pow2_step(double x) { return std::ldexp(1.0, std::ilogb(x)); }
-
-struct Rng {
-  std::mt19937_64 engine;
-  explicit Rng(unsigned long long seed) : engine(seed) {}
-  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(engine); }
-};
 
 StitchLengthParams random_params(Rng& rng) { return {kL, rng.uniform(1e-3, 3e-3)}; }
 

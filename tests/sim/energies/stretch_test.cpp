@@ -16,24 +16,10 @@
 
 #include <Eigen/Geometry>
 
+#include "tests/support/count_allocations.hpp"
 #include "tests/support/finite_difference.hpp"
+#include "tests/support/random.hpp"
 
-// Counts global allocations so a test can show that an evaluation makes none.
-// (GCC flags malloc/free inside replaced operator new/delete as a mismatch
-// once it inlines them into a new/delete pair; here they match by design.)
-namespace {
-std::atomic<long> g_allocations{0};
-}
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* ptr = std::malloc(n ? n : 1)) return ptr;
-  throw std::bad_alloc();
-}
-void operator delete(void* ptr) noexcept { std::free(ptr); }
-void operator delete(void* ptr, std::size_t) noexcept { std::free(ptr); }
-#pragma GCC diagnostic pop
 
 namespace {
 
@@ -44,6 +30,8 @@ using knitcal::Vec;
 using knitcal::Vec3;
 using knitcal::energies::stretch;
 using knitcal::energies::StretchParams;
+using knitcal::testing::Rng;
+using knitcal::testing::pow2_step;
 using knitcal::testing::EnergyFn;
 using knitcal::testing::max_relative_error;
 
@@ -56,8 +44,6 @@ const EnergyFn<8> kStretch = [](const Vec<8>& q, Need need) { return stretch(q, 
 
 // Largest power of two ≤ x: q ± h and q ± h/2 are then exact in floating point,
 // so the finite-difference step carries no rounding of its own.
-double pow2_step(double x) { return std::ldexp(1.0, std::ilogb(x)); }
-
 struct FdError {
   double gradient = 0, hessian = 0;
 };
@@ -81,24 +67,6 @@ FdError fd_error(const EnergyFn<N>& f, const Vec<N>& q0, const Vec<N>& step) {
   const LocalEnergy<N> e = f(q0, Need::Hessian);
   return {max_relative_error(e.gradient, g_fd), max_relative_error(e.hessian, H_fd)};
 }
-
-struct Rng {
-  std::mt19937_64 engine;
-  explicit Rng(unsigned long long seed) : engine(seed) {}
-  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(engine); }
-  double log_uniform(double a, double b) { return std::exp(uniform(std::log(a), std::log(b))); }
-  Vec3 point(double half_width) {
-    return Vec3(uniform(-half_width, half_width), uniform(-half_width, half_width),
-                uniform(-half_width, half_width));
-  }
-  Vec3 direction() {
-    std::normal_distribution<double> n(0.0, 1.0);
-    Vec3 v;
-    do v = Vec3(n(engine), n(engine), n(engine));
-    while (v.norm() < 1e-3);
-    return v.normalized();
-  }
-};
 
 // [x_a, s_a, x_b, s_b] with current length ≈ l along dir and material length ≈ L.
 Vec<8> segment(const Vec3& x_a, double s_a, const Vec3& dir, double l, double L) {
@@ -352,13 +320,13 @@ TEST(Stretch, EvaluationDoesNotAllocate) {
   Vec<8> q;
   q << 1e-3, 2e-3, -1e-3, 0.05, 2.1e-3, 2.4e-3, -0.7e-3, 0.0512;
   double sink = 0;
-  const long before = g_allocations.load();
+  const long before = knitcal::testing::g_allocations.load();
   for (int i = 0; i < 100; ++i) sink += stretch(q, kParams, Need::Hessian).hessian(0, 0);
-  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_EQ(knitcal::testing::g_allocations.load(), before);
   EXPECT_TRUE(std::isfinite(sink));
   // The counter does see allocations.
   std::vector<double> probe(16, sink);
-  EXPECT_GT(g_allocations.load(), before);
+  EXPECT_GT(knitcal::testing::g_allocations.load(), before);
   EXPECT_EQ(probe[3], sink);
 }
 

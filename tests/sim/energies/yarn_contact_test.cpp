@@ -16,22 +16,10 @@
 #include <random>
 #include <vector>
 
+#include "tests/support/count_allocations.hpp"
 #include "tests/support/finite_difference.hpp"
+#include "tests/support/random.hpp"
 
-// Counts global allocations so a test can show that an evaluation makes none.
-namespace {
-std::atomic<long> g_allocations{0};
-}
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* ptr = std::malloc(n ? n : 1)) return ptr;
-  throw std::bad_alloc();
-}
-void operator delete(void* ptr) noexcept { std::free(ptr); }
-void operator delete(void* ptr, std::size_t) noexcept { std::free(ptr); }
-#pragma GCC diagnostic pop
 
 namespace {
 
@@ -42,6 +30,8 @@ using knitcal::Vec;
 using knitcal::Vec3;
 using knitcal::energies::yarn_contact;
 using knitcal::energies::YarnContactParams;
+using knitcal::testing::Rng;
+using knitcal::testing::pow2_step;
 using knitcal::testing::all_finite;
 using knitcal::testing::EnergyFn;
 using knitcal::testing::max_relative_error;
@@ -52,43 +42,6 @@ constexpr double kGradTol = 1e-6;
 constexpr double kHessTol = 1e-5;
 const YarnContactParams kParams{kK, kD};
 const EnergyFn<12> kContact = [](const Vec<12>& q, Need need) { return yarn_contact(q, kParams, need); };
-
-// Largest power of two ≤ x: q ± h and q ± h/2 are then exact in floating point.
-double pow2_step(double x) { return std::ldexp(1.0, std::ilogb(x)); }
-
-struct Rng {
-  std::mt19937_64 engine;
-  explicit Rng(unsigned long long seed) : engine(seed) {}
-  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(engine); }
-  bool coin() { return uniform(0, 1) < 0.5; }
-  Vec3 point(double half_width) {
-    return Vec3(uniform(-half_width, half_width), uniform(-half_width, half_width),
-                uniform(-half_width, half_width));
-  }
-  Vec3 direction() {
-    std::normal_distribution<double> n(0.0, 1.0);
-    Vec3 v;
-    do v = Vec3(n(engine), n(engine), n(engine));
-    while (v.norm() < 1e-3);
-    return v.normalized();
-  }
-  // A unit vector perpendicular to the unit vector e.
-  Vec3 perpendicular(const Vec3& e) {
-    Vec3 m;
-    do {
-      m = direction();
-      m -= e * e.dot(m);
-    } while (m.norm() < 1e-2);
-    return m.normalized();
-  }
-  // A unit vector with m·n ≥ min_cos (n unit).
-  Vec3 direction_towards(const Vec3& n, double min_cos) {
-    Vec3 m;
-    do m = direction();
-    while (m.dot(n) < min_cos);
-    return m;
-  }
-};
 
 Vec<12> pack(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1) {
   Vec<12> q;
@@ -517,12 +470,12 @@ TEST(YarnContact, EvaluationDoesNotAllocate) {
   Config cs[3];
   for (int r = 0; r < 3; ++r) cs[r] = make_config(rng, Regime(r), 0.5 * kD);
   double sink = 0;
-  const long before = g_allocations.load();
+  const long before = knitcal::testing::g_allocations.load();
   for (int i = 0; i < 100; ++i) sink += yarn_contact(cs[i % 3].q, kParams, Need::Hessian).hessian(0, 0);
-  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_EQ(knitcal::testing::g_allocations.load(), before);
   EXPECT_TRUE(std::isfinite(sink));
   std::vector<double> probe(16, sink);  // the counter does see allocations
-  EXPECT_GT(g_allocations.load(), before);
+  EXPECT_GT(knitcal::testing::g_allocations.load(), before);
   EXPECT_EQ(probe[3], sink);
 }
 
