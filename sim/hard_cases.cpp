@@ -191,6 +191,7 @@ void run_dynamics(Simulator& sim, int steps, bool monotone, HardCaseReport& r, c
     }
     prev = now;
     r.max_loop_contact = std::max(r.max_loop_contact, term_energy(e, "loop_contact"));
+    r.max_yarn_contact = std::max(r.max_yarn_contact, term_energy(e, "yarn_contact"));
     r.max_angle = std::max(r.max_angle, max_turning_angle(sim.model(), sim.config));
     r.min_material = std::min(r.min_material, min_material_length(sim.model(), sim.config));
     for (int k = 0; k < layout.full_size(); ++k)
@@ -347,6 +348,7 @@ HardCaseReport stretch_static_case(const HardCaseSize& size) {
     r.max_newton = std::max(r.max_newton, newton);
     const EnergyBreakdown e = sim.energy();
     r.max_loop_contact = std::max(r.max_loop_contact, term_energy(e, "loop_contact"));
+    r.max_yarn_contact = std::max(r.max_yarn_contact, term_energy(e, "yarn_contact"));
     r.max_angle = std::max(r.max_angle, max_turning_angle(m, sim.config));
     r.min_material = std::min(r.min_material, min_material_length(m, sim.config));
     std::snprintf(line, sizeof line,
@@ -526,6 +528,18 @@ std::vector<HardCase> make_cases() {
   add("loop contact pull beta=0", "frictionless course pull +60 % into loop contact, beta = 0", 30,
       [](const HardCaseSize& s) { return loop_contact_case(s, without_stiffness_damping(sweater())); });
   add("straight yarn", "bind-off heads exactly straight, unforced", 30, straight_case);
+  // The optional yarn contact (sim/yarn_contact.hpp, k_y = 10 N): its pairs
+  // change between steps, which must neither add energy nor break a step.
+  add("yarn contact unforced", "unforced, yarn contact k_y = 10 N", 30, [](const HardCaseSize& s) {
+    Material m = sweater();
+    m.yarn_contact_stiffness_N = 10;
+    return unforced_case(s, m, 1e-3, 30);
+  });
+  add("yarn contact pull", "100 % wale stretch in 40 ms, dynamic, yarn contact k_y = 10 N", 40, [](const HardCaseSize& s) {
+    Material m = sweater();
+    m.yarn_contact_stiffness_N = 10;
+    return pull_case(s, m, unforced_effects(), Pull::Wale, 1.0, 40, 1e-3);
+  });
   return out;
 }
 

@@ -61,6 +61,7 @@ struct HardCaseReport {
   double e_start = 0, e_end = 0;     // J
   int anchors_moved = 0;
   double max_loop_contact = 0;       // J, largest loop-contact energy seen
+  double max_yarn_contact = 0;       // J, largest yarn-contact energy seen (0 when off)
   double max_angle = 0;              // rad, largest turning angle seen
   double min_material = std::numeric_limits<double>::infinity();  // m, smallest segment material length
   double max_slide = 0;              // m, largest change of a free arc coordinate

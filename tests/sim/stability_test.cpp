@@ -167,6 +167,16 @@ TEST(Stability, SlidingIntoLoopContactWithoutStiffnessDamping) {
 // A straight yarn: turning angle exactly 0 at the bind-off heads; gradients
 // and Hessians must be finite there, and dynamics from it stable.
 
+// The optional yarn contact: unforced (energy check, while its pairs
+// change between steps) and the 100 % wale stretch, which presses the
+// loops together across the wales.
+TEST(Stability, YarnContact) {
+  unforced_case("yarn contact unforced", 30);
+  const HardCaseReport r = pull_case("yarn contact pull", 40);
+  std::printf("  largest yarn-contact energy in the pull: %.3e J\n", r.max_yarn_contact);
+  EXPECT_GT(r.max_yarn_contact, 0) << "no yarn contact engaged: the case shows nothing";
+}
+
 TEST(Stability, StraightYarn) {
   const HardCaseReport r = run_case("straight yarn");
   ASSERT_TRUE(r.message.find("not level") == std::string::npos) << r.message;
