@@ -160,6 +160,7 @@ void rebuild_terms(Model& m, const Eigen::VectorXd& config) {
                                                   yarn_contact_reduction());
     m.yarn_contact = term.get();
     m.terms.push_back(std::move(term));
+    if (m.yarn_contact_near.size() != t.segments.size()) m.yarn_contact_near = yarn_contact_neighbourhoods(t);
     update_yarn_contacts(m, config);
   }
 }

@@ -44,6 +44,9 @@ struct Model {
   // stiffness is > 0) and its current segment pairs.
   YarnContactTerm* yarn_contact = nullptr;
   std::vector<std::array<int, 2>> yarn_contact_pairs;
+  // Per segment, the nodes it cannot be paired with (fixed by the topology,
+  // so found once: yarn_contact_neighbourhoods()).
+  std::vector<std::vector<int>> yarn_contact_near;
   // The wrapping pairs of the swatch (with their rest-angle signs), computed
   // once from the layout.
   std::vector<WrappingPair> wrapping;

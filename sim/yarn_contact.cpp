@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <unordered_map>
 
 #include "sim/configuration.hpp"
@@ -12,11 +13,9 @@ namespace knitcal {
 
 using energies::segment_distance;
 
-std::vector<std::array<int, 2>> yarn_contact_candidates(const Model& model, const Eigen::VectorXd& config,
-                                                        double reach) {
-  const std::vector<Segment>& segs = model.topology().segments;
+std::vector<std::vector<int>> yarn_contact_neighbourhoods(const Topology& topology) {
+  const std::vector<Segment>& segs = topology.segments;
   const int n = static_cast<int>(segs.size());
-  // Nodes within one segment of each segment (its own and its neighbours').
   std::unordered_map<int, std::vector<int>> node_segments;
   for (int i = 0; i < n; ++i) {
     node_segments[segs[i].a.node].push_back(i);
@@ -32,6 +31,16 @@ std::vector<std::array<int, 2>> yarn_contact_candidates(const Model& model, cons
     std::sort(near[i].begin(), near[i].end());
     near[i].erase(std::unique(near[i].begin(), near[i].end()), near[i].end());
   }
+  return near;
+}
+
+std::vector<std::array<int, 2>> yarn_contact_candidates(const Model& model, const Eigen::VectorXd& config,
+                                                        double reach) {
+  const std::vector<Segment>& segs = model.topology().segments;
+  const int n = static_cast<int>(segs.size());
+  const std::vector<std::vector<int>>& near = model.yarn_contact_near;
+  if (static_cast<int>(near.size()) != n)
+    throw std::logic_error("yarn_contact_candidates: the model has no yarn contact");
   auto eligible = [&](int i, int j) {
     return !std::binary_search(near[i].begin(), near[i].end(), segs[j].a.node) &&
            !std::binary_search(near[i].begin(), near[i].end(), segs[j].b.node);

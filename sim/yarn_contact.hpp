@@ -24,14 +24,20 @@
 #include <Eigen/Core>
 
 #include "sim/energies/yarn_contact.hpp"
+#include "sim/topology.hpp"
 #include "sim/types.hpp"
 
 namespace knitcal {
 
 struct Model;
 
+// For every segment, the sorted nodes of itself and of the segments sharing
+// a node with it: a segment whose node is among them is not a pair with it.
+std::vector<std::vector<int>> yarn_contact_neighbourhoods(const Topology& topology);
+
 // Segment pairs (i < j, indices into topology.segments) that may touch:
-// eligible as above and within `reach` of each other in `config`.
+// eligible as above and within `reach` of each other in `config`. Needs a
+// model with yarn contact on (it uses Model::yarn_contact_near).
 std::vector<std::array<int, 2>> yarn_contact_candidates(const Model& model, const Eigen::VectorXd& config,
                                                         double reach);
 

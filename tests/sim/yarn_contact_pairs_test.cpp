@@ -145,7 +145,7 @@ TEST(YarnContactPairs, KeepsYarnsApartInACoursePull) {
     e.apply("-friction");
     const ProtocolResult r = run_protocol(spec, mat, e, o);
     ASSERT_FALSE(r.frames.empty());
-    const Model m = build_model(build_swatch(spec), mat, e);
+    const Model m = build_model(build_swatch(spec), with_contact(10), e);  // measures pairs; needs the term
     worst[on] = closest_relative(m, r.frames.back().config);
     std::printf("  yarn contact %s: force %.2f N/m at strain %.3f, %d load steps, %d Newton iterations, %.1f s; "
                 "closest pair at %.3f of its contact distance\n",
