@@ -71,13 +71,31 @@ std::vector<std::array<int, 2>> yarn_contact_candidates(const Model& model, cons
   std::sort(pairs.begin(), pairs.end());
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   std::vector<std::array<int, 2>> close;
-  for (const auto& pr : pairs) {
-    const Segment &a = segs[pr[0]], &b = segs[pr[1]];
-    if (segment_distance(node_position(config, a.a.node), node_position(config, a.b.node),
-                         node_position(config, b.a.node), node_position(config, b.b.node)) < reach)
-      close.push_back(pr);
-  }
+  for (const auto& pr : pairs)
+    if (pair_distance(model, config, pr) < reach) close.push_back(pr);
   return close;
+}
+
+double pair_distance(const Model& model, const Eigen::VectorXd& config, const std::array<int, 2>& pair) {
+  const Segment &a = model.topology().segments[pair[0]], &b = model.topology().segments[pair[1]];
+  return segment_distance(node_position(config, a.a.node), node_position(config, a.b.node),
+                          node_position(config, b.a.node), node_position(config, b.b.node));
+}
+
+double pair_contact_distance(const Model& model, const std::array<int, 2>& pair) {
+  return std::min(2 * model.swatch.spec.yarn_radius_m, pair_distance(model, model.swatch.config, pair));
+}
+
+ClosestContact closest_contact(const Model& model, const Eigen::VectorXd& config, double reach) {
+  const double two_r = 2 * model.swatch.spec.yarn_radius_m;
+  ClosestContact out;
+  for (const auto& pr : yarn_contact_candidates(model, config, reach)) {
+    const double d0 = pair_contact_distance(model, pr);
+    if (!(d0 > 1e-3 * two_r)) continue;
+    out.ratio = std::min(out.ratio, pair_distance(model, config, pr) / d0);
+    ++out.pairs;
+  }
+  return out;
 }
 
 bool update_yarn_contacts(Model& model, const Eigen::VectorXd& config) {
@@ -86,24 +104,19 @@ bool update_yarn_contacts(Model& model, const Eigen::VectorXd& config) {
   std::vector<std::array<int, 2>> pairs = yarn_contact_candidates(model, config, 1.5 * two_r);
   if (pairs == model.yarn_contact_pairs) return false;
   const std::vector<Segment>& segs = model.topology().segments;
-  const Eigen::VectorXd& layout = model.swatch.config;
   YarnContactTerm& term = *model.yarn_contact;
   term.clear();
-  std::vector<std::array<int, 2>> kept;
   for (const auto& pr : pairs) {
-    const Segment &a = segs[pr[0]], &b = segs[pr[1]];
-    const double rest = segment_distance(node_position(layout, a.a.node), node_position(layout, a.b.node),
-                                         node_position(layout, b.a.node), node_position(layout, b.b.node));
-    const double d = std::min(two_r, rest);
-    kept.push_back(pr);
+    const double d = pair_contact_distance(model, pr);
     if (!(d > 1e-3 * two_r)) continue;  // coincident in the layout: no distance to keep
+    const Segment &a = segs[pr[0]], &b = segs[pr[1]];
     std::array<int, 12> st;
     int k = 0;
     for (int node : {a.a.node, a.b.node, b.a.node, b.b.node})
       for (int c = 0; c < 3; ++c) st[k++] = x_index(node) + c;
     term.add(st, {model.material.yarn_contact_stiffness_N, d});
   }
-  model.yarn_contact_pairs = std::move(kept);
+  model.yarn_contact_pairs = std::move(pairs);
   return true;
 }
 

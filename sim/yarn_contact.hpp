@@ -41,6 +41,20 @@ std::vector<std::vector<int>> yarn_contact_neighbourhoods(const Topology& topolo
 std::vector<std::array<int, 2>> yarn_contact_candidates(const Model& model, const Eigen::VectorXd& config,
                                                         double reach);
 
+// Distance between the centrelines of segment pair `pair` in `config`, and
+// the pair's contact distance D = min(2R, that distance in the layout).
+double pair_distance(const Model& model, const Eigen::VectorXd& config, const std::array<int, 2>& pair);
+double pair_contact_distance(const Model& model, const std::array<int, 2>& pair);
+
+// Over the candidate pairs within `reach` in `config` whose contact distance
+// is not degenerate (> 1e-3 · 2R): how many, and the smallest ratio of
+// distance to contact distance (< 1: a pair overlaps; 1e9 with no pair).
+struct ClosestContact {
+  double ratio = 1e9;
+  int pairs = 0;
+};
+ClosestContact closest_contact(const Model& model, const Eigen::VectorXd& config, double reach);
+
 // Refreshes the yarn-contact term's pairs from `config`; returns whether the
 // set changed (then the caller must rebuild the assembler's pattern). No-op
 // (false) when the term is off.

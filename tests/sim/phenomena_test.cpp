@@ -438,32 +438,16 @@ TEST(Phenomena, GarterWithYarnContact) {
   const Curl k = measure_curl(plain.topology, plain.config);
   std::printf("With yarn contact (k_y = 10 N), garter %d×%d:\n", kCourses, kWales);
   print_curl("garter", k);
-  // Eligible pairs of segments within 2R at the end of the relax, and the
+  // Eligible pairs of segments within 3·2R at the end of the relax, and the
   // closest relative to its contact distance min(2R, layout distance).
   const Model m = build_model(build_swatch(plain.spec), contact, scene_effects(Scene::Relax));
-  const double two_r = 2 * plain.spec.yarn_radius_m;
-  auto closest = [&](const Relaxed& r, int& pairs) {
-    double worst = 1e9;
-    pairs = 0;
-    for (const auto& pr : yarn_contact_candidates(m, r.config, 3 * two_r)) {
-      const Segment &a = m.topology().segments[pr[0]], &b = m.topology().segments[pr[1]];
-      auto dist = [&](const Eigen::VectorXd& c) {
-        return energies::segment_distance(node_position(c, a.a.node), node_position(c, a.b.node),
-                                          node_position(c, b.a.node), node_position(c, b.b.node));
-      };
-      const double d0 = std::min(two_r, dist(r.layout));
-      if (d0 <= 1e-3 * two_r) continue;
-      worst = std::min(worst, dist(r.config) / d0);
-      ++pairs;
-    }
-    return worst;
-  };
-  int n_off = 0, n_on = 0;
-  const double off = closest(relax("garter", sweater_spec("garter")), n_off), on = closest(plain, n_on);
+  const double reach = 6 * plain.spec.yarn_radius_m;  // 3 · 2R
+  const ClosestContact off = closest_contact(m, relax("garter", sweater_spec("garter")).config, reach);
+  const ClosestContact on = closest_contact(m, plain.config, reach);
   std::printf("  eligible pairs within 3·2R: %d without contact (closest at %.3f of its contact distance), %d with "
-              "(closest %.3f)\n", n_off, off, n_on, on);
-  EXPECT_GT(off, 1.0) << "the relaxed garter's yarns overlap without yarn contact";
-  EXPECT_GT(on, 1.0) << "the relaxed garter's yarns overlap with yarn contact";
+              "(closest %.3f)\n", off.pairs, off.ratio, on.pairs, on.ratio);
+  EXPECT_GT(off.ratio, 1.0) << "the relaxed garter's yarns overlap without yarn contact";
+  EXPECT_GT(on.ratio, 1.0) << "the relaxed garter's yarns overlap with yarn contact";
 
   RestShapeOptions ro;
   const RestShapeResult rs = compensate_rest_shape(plain.spec, contact, ro);

@@ -113,18 +113,6 @@ TEST(YarnContactPairs, AbsentWhenOffAndInactiveInTheLayout) {
   EXPECT_GT(energy_of(a.assemble(squeezed, Need::Value, nullptr), "yarn_contact"), 0.0);
 }
 
-// Smallest distance over eligible pairs, relative to each pair's contact
-// distance min(2R, layout distance).
-double closest_relative(const Model& m, const Eigen::VectorXd& c) {
-  const double two_r = 2 * m.swatch.spec.yarn_radius_m;
-  double worst = 1e9;
-  for (const auto& pr : yarn_contact_candidates(m, c, two_r)) {
-    const double d0 = std::min(two_r, distance(m, m.swatch.config, pr[0], pr[1]));
-    if (d0 > 1e-3 * two_r) worst = std::min(worst, distance(m, c, pr[0], pr[1]) / d0);
-  }
-  return worst;
-}
-
 // A course pull of a tight 5 × 5 garter (friction off, to 40 % strain):
 // without yarn contact centrelines pass far into each other; with it no
 // pair closes to less than 90 % of its contact distance.
@@ -146,7 +134,7 @@ TEST(YarnContactPairs, KeepsYarnsApartInACoursePull) {
     const ProtocolResult r = run_protocol(spec, mat, e, o);
     ASSERT_FALSE(r.frames.empty());
     const Model m = build_model(build_swatch(spec), with_contact(10), e);  // measures pairs; needs the term
-    worst[on] = closest_relative(m, r.frames.back().config);
+    worst[on] = closest_contact(m, r.frames.back().config, 2 * spec.yarn_radius_m).ratio;
     std::printf("  yarn contact %s: force %.2f N/m at strain %.3f, %d load steps, %d Newton iterations, %.1f s; "
                 "closest pair at %.3f of its contact distance\n",
                 on ? "on " : "off", r.curve.y.back(), r.curve.x.back(), r.load_steps, r.newton_iterations, r.wall_s,
