@@ -244,7 +244,7 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
     if (!given.count("max_strain")) o.max_strain = xmax * (1 + 1e-9);
     if (!given.count("max_force_N_per_m")) {
       o.max_force_N_per_m = headroom ? *headroom * mx : 1e9;
-      o.kes.max_force_N_per_m = o.max_force_N_per_m;
+      if (!o.kes_max_force_set) o.kes.max_force_N_per_m = o.max_force_N_per_m;
       // On the fixed strain grid a cycle turns at max_strain (an unloading
       // target needs the unloading branch).
       if (!headroom && !given.count("turn_at_max_strain")) o.turn_at_max_strain = true;

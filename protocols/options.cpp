@@ -192,7 +192,8 @@ void set_key(ProtocolOptions& o, const std::string& key, const std::string& text
     if (k.name == key) {
       k.set(o, text, source);
       // The tensile F_m is also the KES F_m unless that is set on its own.
-      if (key == "max_force_N_per_m") o.kes.max_force_N_per_m = o.max_force_N_per_m;
+      if (key == "kes.max_force_N_per_m") o.kes_max_force_set = true;
+      if (key == "max_force_N_per_m" && !o.kes_max_force_set) o.kes.max_force_N_per_m = o.max_force_N_per_m;
       return;
     }
   throw ConfigError(source, key, text, "unknown protocol key; known: " + known_keys());

@@ -113,6 +113,10 @@ struct ProtocolOptions {
   bool horizontal_rig = true;
   int frames = 3;                             // frames: states saved (start, extreme, end; 0: none)
   KesOptions kes;                             // kes.* keys
+  // Whether kes.max_force_N_per_m was given on its own (a key, not a
+  // default): then max_force_N_per_m no longer sets it, in whichever order
+  // the two keys come.
+  bool kes_max_force_set = false;
   // Analytic sensitivities of the curve (not a file key; the fitter sets
   // it): energy families whose energy is linear in one material parameter
   // ("bending": k_b, "wrapping": k_w, "stretch": Y). Quasi-static tensile

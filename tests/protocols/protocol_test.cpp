@@ -574,6 +574,27 @@ TEST(ProtocolErrors, TomlFileErrorsNameFileAndKey) {
   EXPECT_EQ(protocol_options_toml(parse_protocol_toml(protocol_options_toml(o), "r")), protocol_options_toml(o));
 }
 
+// The tensile F_m is the KES F_m unless kes.max_force_N_per_m is given on
+// its own, and then that one holds whichever key comes first (toml++ reads
+// a file's [protocol.kes] table before the keys after it).
+TEST(ProtocolOptions, KesMaxForceGivenOnItsOwnIsKept) {
+  const ProtocolOptions file = parse_protocol_toml(
+      "[protocol]\nmax_force_N_per_m = 490\n[protocol.kes]\nmax_force_N_per_m = 49\n", "p.toml");
+  EXPECT_DOUBLE_EQ(file.max_force_N_per_m, 490);
+  EXPECT_DOUBLE_EQ(file.kes.max_force_N_per_m, 49);
+  for (const bool kes_first : {true, false}) {
+    ProtocolOptions o;
+    if (kes_first) set_protocol_option(o, "kes.max_force_N_per_m=7");
+    set_protocol_option(o, "max_force_N_per_m=20");
+    if (!kes_first) set_protocol_option(o, "kes.max_force_N_per_m=7");
+    EXPECT_DOUBLE_EQ(o.max_force_N_per_m, 20);
+    EXPECT_DOUBLE_EQ(o.kes.max_force_N_per_m, 7) << "kes key first: " << kes_first;
+  }
+  ProtocolOptions plain;
+  set_protocol_option(plain, "max_force_N_per_m=20");
+  EXPECT_DOUBLE_EQ(plain.kes.max_force_N_per_m, 20);
+}
+
 TEST(ProtocolEffects, QuasiStaticRunsDropInertiaAndGravity) {
   ProtocolOptions o;
   Effects e = protocol_effects(o);
