@@ -109,9 +109,10 @@ struct Leg {
 // run +φ → −φ unloads the positive side and loads the negative one. A step
 // that crosses zero is split at the linearly interpolated zero, which then
 // ends one leg and starts the next, so both legs reach |x| = 0 however
-// coarse the sampling. A step that does not change |x| (a hold, or the
-// duplicated turning point of a measured loop) ends the leg without joining
-// either side.
+// coarse the sampling. A step that does not change |x| (a repeated sample
+// of a measured curve, a hold, or the duplicated turning point of a loop)
+// is skipped: the leg goes on if the next step keeps its direction, and a
+// new leg starts from the repeated sample if it turns.
 std::vector<Leg> cycle_legs(const Curve& c) {
   std::vector<double> xs, ys;
   for (size_t i = 0; i < c.size(); ++i) {
@@ -130,10 +131,11 @@ std::vector<Leg> cycle_legs(const Curve& c) {
     const double d = std::abs(xs[i]) - std::abs(xs[i - 1]);
     const int side = mid > 0 ? 1 : mid < 0 ? -1 : 0;
     const int dir = d > 0 ? 1 : d < 0 ? -1 : 0;
-    if (side == 0 || dir == 0) {
+    if (side == 0) {
       open = false;
       continue;
     }
+    if (dir == 0) continue;
     if (!open || legs.back().side != side || legs.back().dir != dir) {
       Leg leg;
       leg.side = side;
@@ -322,8 +324,13 @@ std::vector<KesFigure> tensile_figures(const Curve& curve, const KesOptions& opt
   }
 
   // WT from the first loading sample (zero extension in a protocol run; the
-  // force is ~0 below it in measured data).
-  const double wt = integrate(load, Branch::Load, load.x.front(), em);
+  // force is ~0 below it in measured data). A specimen carries no
+  // compression (it buckles; a KES tester reads zero force there), so WT,
+  // like WT′ below, counts only the tensile force: a lossless curve that
+  // starts in compression then still gives RT = 100 %.
+  Curve load_tensile = load;
+  for (double& y : load_tensile.y) y = std::max(y, 0.0);
+  const double wt = integrate(load_tensile, Branch::Load, load.x.front(), em);
   std::vector<KesFigure> out;
   out.push_back(figure("EMT", em, flag));
   if (em > 0)
@@ -367,8 +374,7 @@ std::vector<KesFigure> tensile_figures(const Curve& curve, const KesOptions& opt
     out.push_back(figure("RT", kNaN, "the unloading branch lies entirely above ε_m = " + short_number(em)));
     return out;
   }
-  // A specimen carries no compression (it buckles; a KES tester reads zero
-  // force there), so the recovered work counts only the tensile force.
+  // The recovered work, too, counts only the tensile force.
   Curve tensile_part = unload;
   for (double& y : tensile_part.y) y = std::max(y, 0.0);
   const double wt_back = integrate(tensile_part, Branch::Unload, end, top);

@@ -6,7 +6,7 @@
 // Tensile curve: x = strain (1), y = force per width (N/m), a loading branch
 // up to F_m and an optional unloading branch back to zero extension.
 //   EMT = strain at F_m (reported in %; `value` is the fraction),
-//   WT  = ∫ F dε on loading (N/m; KES gf·cm/cm²),
+//   WT  = ∫ max(F, 0) dε on loading (N/m; KES gf·cm/cm²),
 //   LT  = WT / (F_m ε_m / 2),  RT = 100 · WT′ / WT (%), WT′ = ∫ max(F, 0) dε on unloading
 //   (a specimen carries no compression: it buckles, and the tester reads zero),
 // Shear curve: x = shear angle (deg), y = shear force per width (N/m); a

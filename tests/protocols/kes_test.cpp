@@ -99,6 +99,22 @@ TEST(KesTensile, UnloadingStartsAtTheTurningPoint) {
   EXPECT_NEAR(get(tensile_figures(c, o), "RT").value, 100.0, 1e-9);
 }
 
+// A lossless curve that starts in compression (a slack or compressed
+// specimen at zero extension): the tester reads zero below F = 0 on both
+// branches, so WT counts only the tensile part and RT is 100 %.
+TEST(KesTensile, CompressedStartLosslessGivesFullResilience) {
+  Curve c;
+  const double xs[] = {0.0, 0.1, 0.2, 0.3}, ys[] = {-2.0, 0.0, 24.5, 49.0};
+  for (int i = 0; i < 4; ++i) c.add(xs[i], ys[i], Branch::Load);
+  for (int i = 2; i >= 0; --i) c.add(xs[i], ys[i], Branch::Unload);
+  KesOptions o;
+  o.max_force_N_per_m = 49.0;
+  const auto f = tensile_figures(c, o);
+  EXPECT_NEAR(get(f, "EMT").value, 0.3, 1e-12);
+  EXPECT_NEAR(get(f, "WT").value, 0.5 * 0.1 * 24.5 + 0.5 * 0.1 * (24.5 + 49.0), 1e-9);
+  EXPECT_NEAR(get(f, "RT").value, 100.0, 1e-9);
+}
+
 TEST(KesTensile, QuadraticLoadingGivesTwoThirdsLinearity) {
   const double a = 1000.0, fm = 49.0, em = std::sqrt(fm / a);
   auto quad = [&](double e) { return a * e * e; };
@@ -246,6 +262,68 @@ TEST(KesShear, ZeroCrossingBetweenSamplesSplitsTheLegs) {
   EXPECT_NEAR(get(f, "2HG").value, 0.0, 1e-12);
   EXPECT_NEAR(get(f, "2HG5").value, 0.0, 1e-12);
   for (const auto& fig : f) EXPECT_EQ(fig.note, "") << fig.name;
+}
+
+// An odd-symmetric loop 0 → +top → 0 → −top → 0 sampled every `step`,
+// loading along F = load(|x|) and unloading along F = unload(|x|) (both
+// with the sign of x).
+template <class Load, class Unload>
+Curve branch_loop(double top, double step, Load load, Unload unload) {
+  const int n = static_cast<int>(std::lround(top / step));
+  Curve c;
+  for (int i = 0; i <= n; ++i) c.add(i * step, load(i * step));
+  for (int i = n; i >= 0; --i) c.add(i * step, unload(i * step));
+  for (int i = 1; i <= n; ++i) c.add(-i * step, -load(i * step));
+  for (int i = n; i >= 0; --i) c.add(-i * step, -unload(i * step));
+  return c;
+}
+
+// A nonlinear loop whose unloading is half as steep as its loading: G is
+// the loading secant over 0.5–5° (a wrong branch or range would not give
+// it), 2HG and 2HG5 the gaps at 0.5° and 5°. Samples every 0.5°, so both
+// ends of the range fall on samples.
+TEST(KesShear, SlopeFromTheLoadingLegOverItsRange) {
+  const double a = 0.6, c3 = 0.01, w = 0.3;
+  auto load = [&](double x) { return x == 0 ? 0.0 : a * x + c3 * x * x * x + 0.5 * w; };
+  auto unload = [&](double x) { return 0.5 * (a * x + c3 * x * x * x) - 0.5 * w; };
+  const auto f = shear_figures(branch_loop(8.0, 0.5, load, unload));
+  EXPECT_NEAR(get(f, "G").value, (load(5.0) - load(0.5)) / 4.5, 1e-12);
+  EXPECT_NEAR(get(f, "2HG").value, load(0.5) - unload(0.5), 1e-12);
+  EXPECT_NEAR(get(f, "2HG5").value, load(5.0) - unload(5.0), 1e-12);
+}
+
+// A repeated sample inside a leg (a measured curve's encoder resolution)
+// neither splits the leg nor changes the figures; nor does a duplicated
+// turning point.
+TEST(KesShear, RepeatedSampleInsideALegIsSkipped) {
+  const double g = 0.8, h = 0.3;
+  const Curve clean = loop(8.0, 0.25, g, h, g, h);
+  Curve c;
+  for (size_t i = 0; i < clean.size(); ++i) {
+    c.add(clean.x[i], clean.y[i]);
+    if (std::abs(std::abs(clean.x[i]) - 2.0) < 1e-12 || std::abs(std::abs(clean.x[i]) - 8.0) < 1e-12)
+      c.add(clean.x[i], clean.y[i]);
+  }
+  ASSERT_GT(c.size(), clean.size() + 4);
+  const auto f = shear_figures(c);
+  EXPECT_NEAR(get(f, "G").value, g, 1e-12);
+  EXPECT_NEAR(get(f, "2HG").value, h, 1e-12);
+  EXPECT_NEAR(get(f, "2HG5").value, h, 1e-12);
+  for (const auto& fig : f) EXPECT_EQ(fig.note, "") << fig.name << ": " << fig.note;
+}
+
+// The bending range is 50–150 1/m (0.5–1.5 cm⁻¹) and 2HB is read at
+// 100 1/m: on a nonlinear loop a range off by a factor of ten, or the
+// unloading branch, gives another B.
+TEST(KesBending, RigidityFromTheLoadingLegOver50To150PerMetre) {
+  const double b = 5e-6, c3 = 1e-10, w = 2e-4;
+  auto load = [&](double x) { return x == 0 ? 0.0 : b * x + c3 * x * x * x + 0.5 * w; };
+  auto unload = [&](double x) { return 0.6 * (b * x + c3 * x * x * x) - 0.5 * w; };
+  const auto f = bending_figures(branch_loop(250.0, 5.0, load, unload));
+  const double expected = (load(150.0) - load(50.0)) / 100.0;
+  EXPECT_NEAR(get(f, "B").value, expected, 1e-12 * expected);
+  EXPECT_GT(expected, 1.5 * b);  // the cubic term matters over this range
+  EXPECT_NEAR(get(f, "2HB").value, load(100.0) - unload(100.0), 1e-12);
 }
 
 TEST(KesBending, LoopOfKnownRigidityAndHysteresis) {
