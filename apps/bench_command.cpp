@@ -47,10 +47,10 @@ std::vector<int> parse_int_list(const std::string& text, const std::string& key)
     try {
       size_t used = 0;
       const int v = std::stoi(item, &used);
-      if (used != item.size() || v < 4) throw std::invalid_argument(item);
+      if (used != item.size() || v < 4 || v > SwatchSpec::kMaxLoops) throw std::invalid_argument(item);
       out.push_back(v);
     } catch (const std::exception&) {
-      throw ConfigError("--" + key, key, item, "expected a comma list of loop counts ≥ 4");
+      throw ConfigError("--" + key, key, item, "expected a comma list of loop counts from 4 to " + std::to_string(SwatchSpec::kMaxLoops));
     }
   }
   if (out.empty()) throw ConfigError("--" + key, key, text, "empty list");
@@ -94,8 +94,9 @@ void register_bench(CLI::App& app) {
           scheme_list.push_back(s);
         }
       }
-      if (*warmup < 0 || *timed < 1)
-        throw ConfigError("--steps", "steps", std::to_string(*timed), "need ≥ 1 timed step, ≥ 0 warm-up");
+      if (scheme_list.empty()) throw ConfigError("--schemes", "schemes", *schemes, "expected newton and/or linearised");
+      if (*warmup < 0) throw ConfigError("--warmup", "warmup", std::to_string(*warmup), "must be ≥ 0");
+      if (*timed < 1) throw ConfigError("--steps", "steps", std::to_string(*timed), "need ≥ 1 timed step");
       const Preset p = preset("sweater");
       if (!*json)
         std::printf("%8s %9s %-10s %14s %8s %10s %10s %10s %8s %-8s %s %s %s\n", "loops", "dofs", "scheme",

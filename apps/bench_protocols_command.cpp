@@ -84,6 +84,7 @@ void register_bench_protocols(CLI::App& bench) {
         parse_protocol(name, "--protocols", "protocols");
         cases.push_back(c);
       }
+      if (cases.empty()) throw ConfigError("--protocols", "protocols", *protocols, "empty list");
       if (!flags->json)
         std::printf("%-9s %-58s %9s %9s %7s %12s %12s\n", "protocol", "effects (declared)", "time_s", "all_on_s",
                     "ratio", "curve_change", "path_noise");

@@ -1,6 +1,9 @@
 #include "apps/common.hpp"
 
+#include <exception>
+#include <filesystem>
 #include <iostream>
+#include <new>
 
 #include "sim/errors.hpp"
 #include "sim/presets.hpp"
@@ -36,6 +39,10 @@ SwatchSpec SwatchFlags::spec() const {
   if (wales) s.wales = *wales;
   if (s.courses < 2) throw ConfigError("--courses", "courses", std::to_string(s.courses), "must be at least 2");
   if (s.wales < 2) throw ConfigError("--wales", "wales", std::to_string(s.wales), "must be at least 2");
+  if (static_cast<long long>(s.courses) * s.wales > SwatchSpec::kMaxLoops)
+    throw ConfigError("--courses", "courses", std::to_string(s.courses),
+                      "courses × wales must be at most " + std::to_string(SwatchSpec::kMaxLoops) +
+                          " loops (wales = " + std::to_string(s.wales) + ")");
   return s;
 }
 
@@ -53,6 +60,45 @@ Effects SwatchFlags::effects(const Effects& base) const {
   return e;
 }
 
+std::vector<std::string> SwatchFlags::inputs() const {
+  std::vector<std::string> out;
+  if (swatch_file) out.push_back(*swatch_file);
+  if (material_file) out.push_back(*material_file);
+  return out;
+}
+
+namespace {
+
+// Whether two paths name the same file (an existing one, or the same
+// normalised path for one yet to be written).
+bool same_file(const std::string& a, const std::string& b) {
+  std::error_code ec, ea, eb;
+  if (std::filesystem::equivalent(a, b, ec)) return true;
+  const auto ca = std::filesystem::weakly_canonical(a, ea), cb = std::filesystem::weakly_canonical(b, eb);
+  return !ea && !eb && ca == cb;
+}
+
+}  // namespace
+
+void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
+                   const std::vector<std::string>& inputs) {
+  for (size_t i = 0; i < outputs.size(); ++i) {
+    const auto& [flag, path] = outputs[i];
+    if (path.empty()) continue;
+    const std::filesystem::path dir = std::filesystem::absolute(path).parent_path();
+    if (!std::filesystem::is_directory(dir))
+      throw InputError(flag + " " + path + ": cannot write: folder " + dir.string() + " does not exist");
+    if (std::filesystem::is_directory(path))
+      throw InputError(flag + " " + path + ": is a folder, not a file name");
+    for (const std::string& input : inputs)
+      if (same_file(path, input))
+        throw InputError(flag + " " + path + ": is also an input of this command; writing it would destroy " + input);
+    for (size_t j = 0; j < i; ++j)
+      if (!outputs[j].second.empty() && same_file(path, outputs[j].second))
+        throw InputError(flag + " " + path + ": is also the " + outputs[j].first + " output");
+  }
+}
+
 int guarded(const std::function<int()>& body) {
   try {
     return body();
@@ -62,6 +108,14 @@ int guarded(const std::function<int()>& body) {
   } catch (const NumericalError& e) {
     std::cerr << "knitcal: numerical failure: " << e.what() << "\n";
     return 3;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "knitcal: error: out of memory (a smaller swatch or fewer frames needs less)\n";
+    return 2;
+  } catch (const std::exception& e) {
+    // Anything else (a file-system failure, a library's error) is still an
+    // error with a message and a non-zero exit, not an abort.
+    std::cerr << "knitcal: error: " << e.what() << "\n";
+    return 2;
   }
 }
 

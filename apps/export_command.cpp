@@ -20,6 +20,7 @@ void register_export(CLI::App& app) {
   cmd->add_option("-o,--output", *output, "output .vtp file")->required();
   cmd->callback([input, output, frame] {
     set_selected([input, output, frame] {
+      check_outputs({{"-o", *output}}, {*input});
       const int k = parse_frame(*frame, "--frame");
       const VtpSummary s = export_vtp(*input, k, *output);
       std::cout << "wrote " << s.path << ": frame " << s.frame << " of " << s.frames << ", "

@@ -42,9 +42,7 @@ void register_fit(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   cmd->callback([f] {
     set_selected([f] {
-      const std::filesystem::path dir = std::filesystem::absolute(f->output).parent_path();
-      if (!std::filesystem::is_directory(dir))
-        throw InputError(f->output + ": cannot write: folder " + dir.string() + " does not exist");
+      check_outputs({{"-o", f->output}}, {f->file});
       const FitProblem pb = load_fit_file(f->file);
       FitRunOptions run;
       run.checkpoint = f->checkpoint.empty() ? f->output + ".checkpoint" : f->checkpoint;

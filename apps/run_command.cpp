@@ -62,7 +62,11 @@ void register_run(CLI::App& app) {
     set_selected([flags, run] {
       ProtocolOptions o;
       if (run->config_file) o = load_protocol_file(*run->config_file);
+      const ProtocolKind file_kind = o.kind;
       o.kind = parse_protocol(run->protocol, "knitcal run", "protocol");  // the command names the protocol
+      if (run->config_file && o.kind_set && o.kind != file_kind)
+        throw ConfigError(*run->config_file, "protocol", to_string(file_kind),
+                          "the file is for another protocol than `knitcal run " + run->protocol + "`");
       if (run->direction) o.direction = parse_direction(*run->direction, "--direction", "direction");
       if (run->rate) set_protocol_option(o, "rate=" + *run->rate);
       for (const std::string& s : run->sets) set_protocol_option(o, s);
@@ -73,12 +77,9 @@ void register_run(CLI::App& app) {
         throw ConfigError("--loop-shape-out", "loop_shape_out", run->loop_shape_out,
                           "only the relax protocol measures a loop shape");
       // Check that outputs can be written before the run, not after.
-      for (const std::string& path : {run->output, run->csv, run->loop_shape_out}) {
-        if (path.empty()) continue;
-        const std::filesystem::path dir = std::filesystem::absolute(path).parent_path();
-        if (!std::filesystem::is_directory(dir))
-          throw InputError(path + ": cannot write: folder " + dir.string() + " does not exist");
-      }
+      std::vector<std::string> inputs = flags->inputs();
+      if (run->config_file) inputs.push_back(*run->config_file);
+      check_outputs({{"-o", run->output}, {"--csv", run->csv}, {"--loop-shape-out", run->loop_shape_out}}, inputs);
       const SwatchSpec spec = flags->spec();
       const Material material = flags->material();
       const Effects effects = flags->effects(protocol_effects(o));
@@ -94,7 +95,12 @@ void register_run(CLI::App& app) {
               << loop_shape_to_toml(r.relax->shape);
           if (!out) throw InputError(run->loop_shape_out + ": cannot write");
         }
-        std::filesystem::rename(tmp, run->loop_shape_out);
+        std::error_code ec;
+        std::filesystem::rename(tmp, run->loop_shape_out, ec);
+        if (ec) {
+          std::filesystem::remove(tmp);
+          throw InputError(run->loop_shape_out + ": cannot write: " + ec.message());
+        }
       }
       if (flags->json) {
         std::cout << protocol_json(r) << "\n";

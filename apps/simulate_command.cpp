@@ -73,6 +73,7 @@ void register_simulate(CLI::App& app) {
       using Clock = std::chrono::steady_clock;
       const auto t0 = Clock::now();
       const Scene scene = parse_scene(sim->scene, "--scene", "scene");
+      check_outputs({{"-o", sim->output}}, flags->inputs());
       const SwatchSpec spec = flags->spec();
       Model model = build_model(build_swatch(spec), flags->material(),
                                 flags->effects(scene_effects(scene)));
@@ -91,10 +92,14 @@ void register_simulate(CLI::App& app) {
       }
       opt.newton.linear.kind = parse_linear_solver(sim->linear_solver, "--linear-solver", "linear_solver");
       opt.newton.projection = parse_projection(sim->projection, "--projection", "projection");
+      if (!(sim->time_step_s > 0 && std::isfinite(sim->time_step_s)))
+        throw ConfigError("--dt", "dt", std::to_string(sim->time_step_s), "must be a positive, finite time step in s");
+      if (!(sim->duration_s > 0 && std::isfinite(sim->duration_s)))
+        throw ConfigError("--duration", "duration", std::to_string(sim->duration_s), "must be positive and finite");
+      if (sim->max_newton < 0)
+        throw ConfigError("--max-newton", "max_newton", std::to_string(sim->max_newton), "must be ≥ 1 (0: the default)");
       if (sim->frame_every < 1)
         throw ConfigError("--frame-every", "frame_every", std::to_string(sim->frame_every), "must be ≥ 1");
-      if (scene == Scene::Hang && !(sim->duration_s > 0 && std::isfinite(sim->duration_s)))
-        throw ConfigError("--duration", "duration", std::to_string(sim->duration_s), "must be positive");
       if (scene == Scene::Hang && !model.effects.inertia)
         throw ConfigError("--effects", "effects", model.effects.to_string(),
                           "the hang scene is dynamic and needs inertia");
@@ -150,7 +155,25 @@ void register_simulate(CLI::App& app) {
         while (simulator.time < sim->duration_s - 1e-12) {
           const double saved = simulator.options().time_step;
           simulator.options().time_step = std::min(saved, sim->duration_s - simulator.time);
-          const StepStats st = simulator.step();
+          StepStats st;
+          try {
+            st = simulator.step();
+          } catch (const NumericalError& e) {
+            // A step that failed even at the smallest retry: keep what was
+            // simulated (the frames so far, the last state, the step table),
+            // marked incomplete, then stop with the message.
+            if (out) {
+              out->add_frame(simulator.time, simulator.config, simulator.energy());
+              out->file().attr("/", "complete", std::int64_t{0});
+              out->file().attr("/", "stop_reason", std::string(e.what()));
+              out->finish();
+            }
+            std::ostringstream o;
+            o << e.what() << " (stopped at t = " << simulator.time << " s after " << steps << " steps";
+            if (out) o << "; " << sim->output << " holds the " << out->frames() << " frames up to there, marked complete = 0";
+            o << ")";
+            throw NumericalError(o.str());
+          }
           simulator.options().time_step = saved;
           ++steps;
           retries += st.retries;
@@ -177,7 +200,10 @@ void register_simulate(CLI::App& app) {
       }
       const EnergyBreakdown e = simulator.energy();
       const Vec3 size1 = loop_grid_extent(model.topology(), simulator.config);
-      if (out) out->finish();
+      if (out) {
+        out->file().attr("/", "complete", std::int64_t{1});
+        out->finish();
+      }
       const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
       const int dofs = model.layout.num_free();
       if (flags->json) {

@@ -2,6 +2,7 @@
 // itself (reports/study.hpp): tables (CSV, markdown), Pareto plots, and JSON
 // rows on stdout with --json. Progress with an estimate of the time left
 // goes to stderr.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -35,10 +36,11 @@ void add_study(CLI::App& study, const std::string& name, const std::string& help
     cmd->add_option("--step-factor", f->step_factor, "factor on every hard case's number of steps (default 2)");
   cmd->callback([=] {
     set_selected([=] {
-      if (f->size != 0 && f->size < 4)
-        throw ConfigError("--size", "size", std::to_string(f->size), "must be at least 4");
-      if (f->step_factor < 0)
-        throw ConfigError("--step-factor", "step_factor", std::to_string(f->step_factor), "must be positive");
+      if (f->size != 0 && (f->size < 4 || static_cast<long long>(f->size) * f->size > SwatchSpec::kMaxLoops))
+        throw ConfigError("--size", "size", std::to_string(f->size),
+                          "must be at least 4 and size² at most " + std::to_string(SwatchSpec::kMaxLoops) + " loops");
+      if (!(std::isfinite(f->step_factor) && f->step_factor > 0))
+        throw ConfigError("--step-factor", "step_factor", std::to_string(f->step_factor), "must be positive and finite");
       StudyOptions o;
       o.output_dir = f->output;
       o.quick = f->quick;

@@ -26,6 +26,7 @@ void register_swatch(CLI::App& app) {
   cmd->add_option("-o,--output", *output, "output HDF5 file");
   cmd->callback([flags, output] {
     set_selected([flags, output] {
+      check_outputs({{"-o", *output}}, flags->inputs());
       const SwatchSpec spec = flags->spec();
       Model model = build_model(build_swatch(spec), flags->material(), flags->effects());
       Assembler assembler(model);

@@ -2,6 +2,7 @@
 // `--set key=value`. One table of keys drives all three, so a key that a
 // file accepts is a key --set accepts, with the same checks.
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -193,6 +194,7 @@ void set_key(ProtocolOptions& o, const std::string& key, const std::string& text
       k.set(o, text, source);
       // The tensile F_m is also the KES F_m unless that is set on its own.
       if (key == "kes.max_force_N_per_m") o.kes_max_force_set = true;
+      if (key == "protocol") o.kind_set = true;
       if (key == "max_force_N_per_m" && !o.kes_max_force_set) o.kes.max_force_N_per_m = o.max_force_N_per_m;
       return;
     }
@@ -237,6 +239,8 @@ std::string ProtocolOptions::validate() const {
   if (max_halvings < 0 || max_halvings > 30)
     return "max_halvings: must be in [0, 30] (got " + std::to_string(max_halvings) + ")";
   if (max_newton < 1) return "max_newton: must be ≥ 1 (got " + std::to_string(max_newton) + ")";
+  if (!(exact_below >= 0 && std::isfinite(exact_below)))
+    return "exact_below: must be ≥ 0 and finite (got " + format_double(exact_below) + ")";
   if (max_expansions < 0 || max_expansions > 30)
     return "max_expansions: must be in [0, 30] (got " + std::to_string(max_expansions) + ")";
   if (mount_flow_steps < 0 || mount_flow_steps > 1000)
@@ -287,6 +291,7 @@ ProtocolOptions parse_protocol_toml(const std::string& text, const std::string& 
 }
 
 ProtocolOptions load_protocol_file(const std::string& path) {
+  if (std::filesystem::is_directory(path)) throw InputError(path + ": is a folder, not a protocol file");
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open protocol file");
   std::stringstream ss;

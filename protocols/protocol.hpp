@@ -117,6 +117,8 @@ struct ProtocolOptions {
   // default): then max_force_N_per_m no longer sets it, in whichever order
   // the two keys come.
   bool kes_max_force_set = false;
+  // Whether the protocol key was given (a file or --set), not defaulted.
+  bool kind_set = false;
   // Analytic sensitivities of the curve (not a file key; the fitter sets
   // it): energy families whose energy is linear in one material parameter
   // ("bending": k_b, "wrapping": k_w, "stretch": Y). Quasi-static tensile

@@ -144,7 +144,12 @@ void File::commit() {
   id_ = -1;
   std::error_code ec;
   std::filesystem::rename(tmp_path_, path_, ec);
-  if (ec) throw InputError(path_ + ": cannot rename the finished file into place: " + ec.message());
+  if (ec) {
+    // No partial output: the finished temporary goes too.
+    std::remove(tmp_path_.c_str());
+    tmp_path_.clear();
+    throw InputError(path_ + ": cannot rename the finished file into place: " + ec.message());
+  }
   tmp_path_.clear();
 }
 

@@ -61,6 +61,10 @@ std::optional<FieldIssue> first_issue(const SwatchSpec& s) {
     return FieldIssue{"pattern", "rib k must be at least 1", std::to_string(s.pattern.rib_k)};
   if (s.courses < 2) return FieldIssue{"courses", "must be at least 2", std::to_string(s.courses)};
   if (s.wales < 2) return FieldIssue{"wales", "must be at least 2", std::to_string(s.wales)};
+  if (static_cast<long long>(s.courses) * s.wales > SwatchSpec::kMaxLoops)
+    return FieldIssue{"courses", "courses × wales must be at most " + std::to_string(SwatchSpec::kMaxLoops) +
+                                     " loops (wales = " + std::to_string(s.wales) + ")",
+                      std::to_string(s.courses)};
   if (auto i = positive_finite("loop_width_m", s.loop_width_m)) return i;
   if (auto i = positive_finite("loop_height_m", s.loop_height_m)) return i;
   if (auto i = positive_finite("yarn_radius_m", s.yarn_radius_m)) return i;

@@ -21,6 +21,10 @@ struct LoopShape {
 };
 
 struct SwatchSpec {
+  // The most loops (courses × wales) a swatch may have: about 20 M unknowns,
+  // several times what this machine's memory holds (the 56 K-loop sweater
+  // takes 5 GB), so a larger count is a typo, not a run.
+  static constexpr long long kMaxLoops = 1000000;
   Pattern pattern;
   int courses = 20;  // rows of loops (wale direction)
   int wales = 20;    // columns of loops (course direction)

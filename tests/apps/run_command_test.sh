@@ -36,5 +36,18 @@ printf '[protocol]\nload_steps = "many"\n' >"$tmp/bad.toml"
 check "bad protocol file names file and key" "[ $rc -eq 2 ] && grep -q bad.toml '$tmp/err' && grep -q load_steps '$tmp/err'"
 "$KNITCAL" run tensile --set consistent_friction=maybe -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
 check "bad boolean names key and value" "[ $rc -eq 2 ] && grep -q consistent_friction '$tmp/err' && grep -q maybe '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+printf '[protocol]\nprotocol = "shear"\n' >"$tmp/shear.toml"
+"$KNITCAL" run tensile --config "$tmp/shear.toml" --courses 3 --wales 3 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "a shear file for run tensile is refused" "[ $rc -eq 2 ] && grep -q shear.toml '$tmp/err' && grep -q protocol '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run tensile --courses 3 --wales 3 -o "$tmp/x" --csv "$tmp/x" 2>"$tmp/err"; rc=$?
+check "the same file for -o and --csv is refused before the run" "[ $rc -eq 2 ] && grep -q -- '--csv' '$tmp/err' && [ ! -e '$tmp/x' ]"
+cp "$tmp/shear.toml" "$tmp/keep.toml"
+"$KNITCAL" run shear --config "$tmp/keep.toml" --courses 3 --wales 3 -o "$tmp/keep.toml" 2>"$tmp/err"; rc=$?
+check "an output onto the protocol file is refused, the file kept" "[ $rc -eq 2 ] && grep -q 'also an input' '$tmp/err' && cmp -s '$tmp/shear.toml' '$tmp/keep.toml'"
+mkdir "$tmp/folder"
+"$KNITCAL" run relax --courses 6 --wales 6 --loop-shape-out "$tmp/folder" 2>"$tmp/err"; rc=$?
+check "a loop-shape output that is a folder is refused before the run" "[ $rc -eq 2 ] && grep -q 'is a folder' '$tmp/err' && [ ! -e '$tmp/folder.tmp' ]"
+"$KNITCAL" run tensile --courses 3 --wales 3 --set exact_below=-5 2>"$tmp/err"; rc=$?
+check "negative exact_below" "[ $rc -eq 2 ] && grep -q exact_below '$tmp/err'"
 
 exit $fail

@@ -41,4 +41,28 @@ check "bench step json" "[ $rc -eq 0 ] && [ \$(wc -l <'$tmp/b.json') -eq 2 ] && 
 check "bench step progress" "grep -q 'step 3/3 (timed).*left' '$tmp/b.err' && grep -q 'step 1/3 (warm-up)' '$tmp/b.err'"
 "$KNITCAL" bench step --loops ten 2>"$tmp/err"; rc=$?
 check "bench bad loops" "[ $rc -ne 0 ] && grep -q ten '$tmp/err'"
+"$KNITCAL" bench step --loops 2000000000 2>"$tmp/err"; rc=$?
+check "bench loops beyond the swatch limit" "[ $rc -eq 2 ] && grep -q 2000000000 '$tmp/err'"
+"$KNITCAL" bench step --loops 16 --warmup -1 2>"$tmp/err"; rc=$?
+check "bench negative warm-up names --warmup" "[ $rc -eq 2 ] && grep -q -- --warmup '$tmp/err'"
+"$KNITCAL" bench step --loops 16 --schemes "" 2>"$tmp/err"; rc=$?
+check "bench empty scheme list" "[ $rc -eq 2 ] && grep -q schemes '$tmp/err'"
+"$KNITCAL" simulate --scene hang --courses 3 --wales 3 --dt 0 -o "$tmp/bad.h5" 2>"$tmp/err"; rc=$?
+check "zero time step names --dt" "[ $rc -eq 2 ] && grep -q -- --dt '$tmp/err' && [ ! -e '$tmp/bad.h5' ]"
+"$KNITCAL" simulate --scene relax --courses 3 --wales 3 --duration nan 2>"$tmp/err"; rc=$?
+check "non-finite duration refused for relax too" "[ $rc -eq 2 ] && grep -q duration '$tmp/err'"
+mkdir "$tmp/folder"
+"$KNITCAL" simulate --scene hang --courses 3 --wales 3 --duration 0.002 -o "$tmp/folder" 2>"$tmp/err"; rc=$?
+check "output that is a folder: refused before the run, no temporary left" "[ $rc -eq 2 ] && grep -q 'is a folder' '$tmp/err' && [ ! -e '$tmp/folder.tmp' ]"
+"$KNITCAL" export "$tmp/h.h5" -o "$tmp/h.h5" 2>"$tmp/err"; rc=$?
+check "export onto its own input refused, input kept" "[ $rc -eq 2 ] && grep -q 'also an input' '$tmp/err' && h5ls '$tmp/h.h5' >/dev/null 2>&1"
+# A hang whose first step fails even at the smallest retry (one Newton
+# iteration allowed, 50 ms steps): exit 3 with the message, and the file
+# keeps what was simulated, marked incomplete.
+"$KNITCAL" simulate --scene hang --courses 4 --wales 4 --duration 0.5 --dt 0.05 --max-newton 1 -o "$tmp/f.h5" 2>"$tmp/err"; rc=$?
+check "failed step: exit 3, message, file kept" "[ $rc -eq 3 ] && grep -q 'time step failed' '$tmp/err' && grep -q 'marked complete = 0' '$tmp/err' && [ -s '$tmp/f.h5' ] && [ ! -e '$tmp/f.h5.tmp' ]"
+if command -v h5dump >/dev/null; then
+  check "failed step: complete = 0 and the reason in the file" "h5dump -a /complete '$tmp/f.h5' | grep -q '(0): 0' && h5dump -a /stop_reason '$tmp/f.h5' | grep -q 'time step failed'"
+  check "a finished hang is complete = 1" "h5dump -a /complete '$tmp/h.h5' | grep -q '(0): 1'"
+fi
 exit $fail

@@ -34,6 +34,13 @@ check "too few courses" "[ $rc -ne 0 ] && grep -q courses '$tmp/err' && [ ! -e '
 
 "$KNITCAL" swatch --preset sweater -o "$tmp/no/such/dir/s.h5" 2>"$tmp/err"; rc=$?
 check "unwritable output folder" "[ $rc -ne 0 ] && grep -q 'no/such/dir' '$tmp/err'"
+"$KNITCAL" swatch --courses 46341 --wales 46341 2>"$tmp/err"; rc=$?
+check "a loop count past the limit is an error, not an abort" "[ $rc -eq 2 ] && grep -q 'at most 1000000' '$tmp/err'"
+printf '[swatch]\npattern = "garter"\ncourses = 2147483647\nwales = 3\nloop_width_mm = 3\nloop_height_mm = 3\nyarn_radius_mm = 0.75\n' >"$tmp/huge.toml"
+"$KNITCAL" swatch --swatch "$tmp/huge.toml" 2>"$tmp/err"; rc=$?
+check "a swatch file past the limit names the file" "[ $rc -eq 2 ] && grep -q huge.toml '$tmp/err' && grep -q courses '$tmp/err'"
+"$KNITCAL" swatch --swatch "$tmp/huge.toml" -o "$tmp/huge.toml" 2>"$tmp/err"; rc=$?
+check "an output onto the swatch file is refused" "[ $rc -eq 2 ] && grep -q 'also an input' '$tmp/err' && grep -q 2147483647 '$tmp/huge.toml'"
 
 "$KNITCAL" swatch --swatch "$DATA/swatches/default.toml" --json >"$tmp/out2.json"; rc=$?
 check "bundled swatch file" "[ $rc -eq 0 ] && grep -q '\"loops\": 64' '$tmp/out2.json'"
