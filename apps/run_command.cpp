@@ -2,6 +2,7 @@
 // release, relax, swing) to an HDF5 result, a CSV curve and a JSON summary.
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +17,13 @@
 namespace knitcal::app {
 
 namespace {
+
+// SIGINT / SIGTERM: ask the protocol to stop (async-signal-safe); the next
+// one gets the default action.
+extern "C" void stop_on_signal(int sig) {
+  request_protocol_stop();
+  std::signal(sig, SIG_DFL);
+}
 
 struct RunFlags {
   std::string protocol;
@@ -83,7 +91,13 @@ void register_run(CLI::App& app) {
       const SwatchSpec spec = flags->spec();
       const Material material = flags->material();
       const Effects effects = flags->effects(protocol_effects(o));
+      // SIGINT / SIGTERM end the run at its next load or time step with the
+      // curve so far, written as an incomplete result (a second one kills).
+      std::signal(SIGINT, stop_on_signal);
+      std::signal(SIGTERM, stop_on_signal);
       const ProtocolResult r = run_protocol(spec, material, effects, o, stderr_progress(run->protocol));
+      std::signal(SIGINT, SIG_DFL);
+      std::signal(SIGTERM, SIG_DFL);
       std::string command = "run " + run->protocol;
       if (!run->output.empty()) write_protocol_result(run->output, r, command);
       if (!run->csv.empty() && !r.curve.empty()) write_curve_csv(run->csv, r.curve);

@@ -4,6 +4,7 @@
 #include "protocols/protocol.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <memory>
 #include <sstream>
@@ -170,6 +171,9 @@ bool tangent_predict(Rig& rig, const Eigen::VectorXd& placed, Eigen::VectorXd& c
   return true;
 }
 
+std::atomic<bool> g_stop_requested{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "request_protocol_stop must be async-signal-safe");
+
 class Driver {
  public:
   // static_only: quasi-static even in a dynamic protocol (the mount).
@@ -186,6 +190,10 @@ class Driver {
     double step = target - p_;
     int halvings = 0;
     while (p_ != target) {
+      if (protocol_stop_requested()) {
+        failure = "interrupted";
+        return false;
+      }
       const double next = std::abs(target - p_) <= std::abs(step) * (1 + 1e-12) ? target : p_ + step;
       const Eigen::VectorXd saved = rig_.sim->config;
       bool ok = false;
@@ -912,6 +920,7 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const double t_start = sim.time;
   try {
     while (sim.time - t_start < rig.options.recovery_s - 1e-12) {
+      if (protocol_stop_requested()) throw NumericalError("interrupted");
       const double saved = sim.options().time_step;
       sim.options().time_step = std::min(saved, rig.options.recovery_s - (sim.time - t_start));
       const StepStats s = sim.step();
@@ -993,6 +1002,7 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const double t_start = sim.time;
   try {
     while (sim.time - t_start < rig.options.swing_s - 1e-12) {
+      if (protocol_stop_requested()) throw NumericalError("interrupted");
       const double saved = sim.options().time_step;
       sim.options().time_step = std::min(saved, rig.options.swing_s - (sim.time - t_start));
       const StepStats s = sim.step();
@@ -1010,6 +1020,10 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
 }
 
 }  // namespace
+
+void request_protocol_stop() { g_stop_requested.store(true); }
+void clear_protocol_stop() { g_stop_requested.store(false); }
+bool protocol_stop_requested() { return g_stop_requested.load(); }
 
 Material protocol_material(const Material& material, const ProtocolOptions& options) {
   Material m = material;

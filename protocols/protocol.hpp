@@ -200,6 +200,16 @@ SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material
 // swatch plane (0, 0, −|g|) on a horizontal rig (ProtocolOptions::horizontal_rig).
 Material protocol_material(const Material& material, const ProtocolOptions& options);
 
+// Asks a running protocol to stop at the end of its current load step or
+// time step, as if that step had failed: run_protocol then returns
+// complete = false with the curve so far and "interrupted" in stop_reason
+// (a stop during the mount has no curve yet: NumericalError). Lock-free and
+// async-signal-safe, so a SIGINT handler may call it (`knitcal run` does).
+// clear_protocol_stop() resets it.
+void request_protocol_stop();
+void clear_protocol_stop();
+bool protocol_stop_requested();
+
 // Runs the protocol. Throws InputError for an impossible protocol on this
 // swatch, NumericalError when the first solve fails. A run that cannot reach
 // its target returns complete = false with the partial curve.

@@ -389,6 +389,31 @@ TEST(ProtocolErrors, UnreachableForceKeepsThePartialCurve) {
   EXPECT_NEAR(r.curve.x.back(), 0.1, 1e-12);
 }
 
+// A stop requested mid-run (what `knitcal run` does on SIGINT) ends the run
+// at its next load step, incomplete, with the curve loaded so far.
+TEST(ProtocolErrors, StopRequestKeepsTheCurveSoFar) {
+  ProtocolOptions o;
+  for (const char* s : {"protocol=tensile", "max_force_N_per_m=5", "load_steps=10", "frames=0"})
+    set_protocol_option(o, s);
+  Effects e = protocol_effects(o);
+  e.apply("-friction");
+  int loading_calls = 0;
+  const ProtocolResult r =
+      run_protocol(preset_swatch("sweater", "garter", 4, 4), sweater(), e, o, [&](double, const std::string& m) {
+        if (m == "loading" && ++loading_calls == 3) request_protocol_stop();
+      });
+  EXPECT_TRUE(protocol_stop_requested());
+  clear_protocol_stop();
+  EXPECT_FALSE(r.complete);
+  EXPECT_NE(r.stop_reason.find("interrupted"), std::string::npos) << r.stop_reason;
+  EXPECT_GE(r.curve.size(), 3u);
+  EXPECT_GT(r.curve.x.back(), 0);
+  for (Branch b : r.curve.branch) EXPECT_EQ(b, Branch::Load);  // it stopped while loading
+  // And a run after clear_protocol_stop() goes to the end.
+  const ProtocolResult again = run_protocol(preset_swatch("sweater", "garter", 4, 4), sweater(), e, o);
+  EXPECT_TRUE(again.complete) << again.stop_reason;
+}
+
 // turn_at_max_strain: the same unreachable force, but the cycle turns at
 // max_strain and unloads through the loading strains, complete.
 TEST(Tensile, StrainControlledCycleTurnsAtMaxStrain) {
