@@ -264,7 +264,9 @@ std::string ProtocolOptions::validate() const {
     return "rate: the swing protocol deflects quasi-statically and swings freely; rate is not used";
   if (kind == ProtocolKind::Release && rate)
     return "rate: the release protocol loads quasi-statically and recovers dynamically; rate is not used";
-  return kes.validate();
+  // KES keys are named as a protocol file or --set gives them (kes.…).
+  if (const std::string p = kes.validate(); !p.empty()) return "kes." + p;
+  return {};
 }
 
 ProtocolOptions parse_protocol_toml(const std::string& text, const std::string& source) {

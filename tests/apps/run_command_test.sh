@@ -49,5 +49,7 @@ mkdir "$tmp/folder"
 check "a loop-shape output that is a folder is refused before the run" "[ $rc -eq 2 ] && grep -q 'is a folder' '$tmp/err' && [ ! -e '$tmp/folder.tmp' ]"
 "$KNITCAL" run tensile --courses 3 --wales 3 --set exact_below=-5 2>"$tmp/err"; rc=$?
 check "negative exact_below" "[ $rc -eq 2 ] && grep -q exact_below '$tmp/err'"
+"$KNITCAL" run shear --courses 3 --wales 3 --set kes.g_to_deg=0.1 2>"$tmp/err"; rc=$?
+check "a bad KES range names its kes. key" "[ $rc -eq 2 ] && grep -q 'kes.g_to_deg' '$tmp/err'"
 
 exit $fail
