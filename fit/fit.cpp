@@ -61,7 +61,7 @@ std::vector<double> sample(Curve c, const std::vector<double>& xs,
   std::vector<double> out(xs.size(), 0.0);
   const size_t nc = columns ? columns->size() : 0;
   if (columns_out) columns_out->assign(nc, std::vector<double>(xs.size(), 0.0));
-  if (u.empty()) return out;  // nothing simulated: y = 0 (finite; the step is rejected)
+  if (u.empty()) return out;  // nothing simulated: y = 0 (TargetRun::failed says so; never scored)
   for (size_t i = 0; i < xs.size(); ++i) {
     size_t ka = 0, kb = 0;
     double w = 0;  // y = (1 − w) y_a + w y_b
@@ -147,6 +147,10 @@ namespace {
 struct TargetRun {
   std::vector<double> y;
   bool complete = true;
+  // The run raised NumericalError (a failed mount or solve) or gave no
+  // curve: `y` is then no simulation at all (zero), not a residual to score.
+  bool failed = false;
+  std::string failure;
   std::vector<std::vector<double>> dy;  // per requested family: d y / d ln θ at the target's x
 };
 
@@ -172,10 +176,16 @@ TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& 
       }
     }
   } catch (const NumericalError& e) {
-    // The mount (or an analytic sensitivity) failed: an empty curve, a
-    // finite but poor residual, and zero derivatives.
+    // The mount (or an analytic sensitivity) failed: no curve. The caller
+    // must not score this point (Evaluator: the evaluation fails).
+    out.failed = true;
+    out.failure = e.what();
     out.complete = false;
     columns.clear();
+  }
+  if (c.empty() && !out.failed) {
+    out.failed = true;
+    out.failure = "the run gave no curve";
   }
   // Complete: the simulated curve covers the target's range (a tensile run
   // driven to max_strain is "incomplete" to `knitcal run`, but that is the
@@ -239,7 +249,8 @@ std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<Job>& job
 // Ceres asks every one-sample residual block in turn at the same point.
 class Evaluator {
  public:
-  explicit Evaluator(const FitProblem& pb) : pb_(pb) {
+  explicit Evaluator(const FitProblem& pb, std::function<void(const std::string&)> log = {})
+      : pb_(pb), log_(std::move(log)) {
     for (const auto& t : pb.targets) {
       offset_.push_back(m_);
       m_ += static_cast<int>(t.x.size());
@@ -271,6 +282,18 @@ class Evaluator {
     Eigen::MatrixXd gap;
     // Rows whose block refine_with_analytic replaced.
     Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic> analytic_rows;
+    // A run at θ itself failed (TargetRun::failed): "target NAME: why" for
+    // the first such target, empty when every run at θ succeeded. Such a
+    // point has no residuals and is never scored (SampleCost fails).
+    std::string failure;
+    std::vector<int> failed;  // per target: its run at θ failed
+    // Per parameter: 1 when its Jacobian column is unusable (a perturbed run
+    // failed on both sides, or on one side with no centre to difference
+    // against): the column is zero and the parameter undetermined there.
+    std::vector<int> unusable;
+    // Per parameter: what happened to its column when a perturbed run
+    // failed (a one-sided difference, or unusable); empty otherwise.
+    std::vector<std::string> note;
   };
 
   // Replaces, in the cached entry at θ (which must hold a Jacobian), every
@@ -435,15 +458,22 @@ class Evaluator {
       const TargetRun& run = runs[job_of[k * T + t]];
       for (size_t i = 0; i < ts.x.size(); ++i) r[offset_[t] + i] = (run.y[i] - ts.y[i]) * ts.weight / ts.scale_at(i);
     };
+    auto failed = [&](size_t k, int t) { return runs[job_of[k * T + t]].failed; };
     size_t first = 0;
     if (need_r) {
       e->r.resize(m_);
       e->complete.clear();
+      e->failure.clear();
+      e->failed.clear();
       for (int t = 0; t < T; ++t) {
         fill(0, t, e->r);
         e->complete.push_back(runs[job_of[t]].complete ? 1 : 0);
+        e->failed.push_back(failed(0, t) ? 1 : 0);
+        if (failed(0, t) && e->failure.empty())
+          e->failure = "target " + pb_.targets[t].name + ": " + runs[job_of[t]].failure;
       }
       first = 1;
+      if (!e->failure.empty() && log_) log_("fit: the simulation failed at " + describe(theta) + " (" + e->failure + ")");
     }
     if (need_J) {
       e->J.setZero(m_, p);
@@ -451,24 +481,60 @@ class Evaluator {
       // Both sides start from the centre's residuals (a Jacobian-only call
       // has them from the cache), so the rows of targets the parameter does
       // not enter cancel exactly; roughness needs both sides equal (not
-      // one-sided at a bound).
+      // one-sided at a bound) and every perturbed run of the column to have
+      // succeeded. A failed perturbed run leaves its target's rows a
+      // one-sided difference from the centre when the other side and the
+      // centre succeeded; else the whole column is unusable (zero).
       e->roughness.assign(p, std::numeric_limits<double>::quiet_NaN());
       e->gap.setZero(m_, p);
+      e->unusable.assign(p, 0);
+      e->note.assign(p, "");
       const bool have_r = e->r.size() == m_;
       for (int j = 0; j < p; ++j) {
-        Eigen::VectorXd a = have_r ? e->r : Eigen::VectorXd::Zero(m_), b = a;
-        for (int t = 0; t < T; ++t) {
-          if (job_of[(first + 2 * j) * T + t] < 0) continue;
-          fill(first + 2 * j, t, a);
-          fill(first + 2 * j + 1, t, b);
-        }
-        e->J.col(j) = (a - b) / (hi[j] - lo[j]);
+        const ParameterSpec& ps = pb_.parameters[j];
         const double hp = hi[j] - theta[j], hm = theta[j] - lo[j];
-        if (!have_r || !(hp > 0 && hm > 0) || std::abs(hp - hm) > 1e-12 * std::max(hp, hm)) continue;
+        const size_t kh = first + 2 * j, kl = kh + 1;
+        Eigen::VectorXd a = have_r ? e->r : Eigen::VectorXd::Zero(m_), b = a;
+        Eigen::VectorXd col = Eigen::VectorXd::Zero(m_);
+        bool two_sided = true;
+        std::string note;
+        for (int t = 0; t < T && !e->unusable[j]; ++t) {
+          if (job_of[kh * T + t] < 0) continue;
+          const bool fh = failed(kh, t), fl = failed(kl, t);
+          const int o = offset_[t], n = static_cast<int>(pb_.targets[t].x.size());
+          const bool centre_ok = have_r && !(t < static_cast<int>(e->failed.size()) && e->failed[t]);
+          if (!fh) fill(kh, t, a);
+          if (!fl) fill(kl, t, b);
+          if (!fh && !fl) {
+            col.segment(o, n) = (a.segment(o, n) - b.segment(o, n)) / (hi[j] - lo[j]);
+            continue;
+          }
+          two_sided = false;
+          const TargetRun& bad = runs[job_of[(fh ? kh : kl) * T + t]];
+          const std::string side = ps.name + (fh ? " + " : " - ") + "step";
+          if (fh != fl && centre_ok && (fh ? hm > 0 : hp > 0)) {
+            col.segment(o, n) = fh ? Eigen::VectorXd((e->r.segment(o, n) - b.segment(o, n)) / hm)
+                                   : Eigen::VectorXd((a.segment(o, n) - e->r.segment(o, n)) / hp);
+            note += (note.empty() ? "" : "; ") + std::string("target ") + pb_.targets[t].name + ": the run at " +
+                    side + " failed (" + bad.failure + "), one-sided difference from the centre";
+          } else {
+            e->unusable[j] = 1;
+            note = "target " + pb_.targets[t].name + ": the run" + (fh && fl ? "s on both sides" : " at " + side) +
+                   " failed (" + bad.failure + ")" + (fh && fl ? "" : " and there is no other side to difference") +
+                   ": the column is unusable (zero), " + ps.name + " undetermined here";
+          }
+        }
+        e->note[j] = note;
+        if (e->unusable[j]) continue;  // J.col(j) stays zero
+        e->J.col(j) = col;
+        if (!two_sided || !have_r || !(hp > 0 && hm > 0) || std::abs(hp - hm) > 1e-12 * std::max(hp, hm)) continue;
         const double central = e->J.col(j).cwiseAbs().maxCoeff();
         e->gap.col(j) = ((a - e->r) / hp - (e->r - b) / hm).cwiseAbs();
         if (central > 0) e->roughness[j] = e->gap.col(j).maxCoeff() / central;
       }
+      if (log_)
+        for (int j = 0; j < p; ++j)
+          if (!e->note[j].empty()) log_("fit: Jacobian at " + describe(theta) + ", column " + pb_.parameters[j].name + ": " + e->note[j]);
     }
     if (need_r) cache_.push_front(e);  // (a cached entry is at the front already)
     if (cache_.size() > 8) cache_.pop_back();
@@ -519,8 +585,12 @@ class Evaluator {
     if (need_r) {
       e.r.resize(m_);
       e.complete.clear();
+      e.failure.clear();
+      e.failed.clear();
     }
     e.J.setZero(m_, p);
+    e.unusable.assign(p, 0);
+    e.note.assign(p, "");
     for (int t = 0; t < T; ++t) {
       const TargetRun& run = runs[t];
       const int n = static_cast<int>(pb_.targets[t].x.size());
@@ -529,8 +599,24 @@ class Evaluator {
         const int c = column_of[t][j];
         if (c >= 0 && !run.dy.empty()) e.J.block(offset_[t], j, n, 1) = analytic_block(t, j, run.dy[c], e.theta);
       }
-      if (need_r) e.complete.push_back(run.complete ? 1 : 0);
+      if (need_r) {
+        e.complete.push_back(run.complete ? 1 : 0);
+        e.failed.push_back(run.failed ? 1 : 0);
+        if (run.failed && e.failure.empty()) e.failure = "target " + pb_.targets[t].name + ": " + run.failure;
+      } else if (run.failed) {
+        // The centre succeeded before (cached) but its sensitivity run
+        // failed (e.g. a Hessian not positive definite): no derivatives.
+        for (int j = 0; j < p; ++j)
+          if (column_of[t][j] >= 0) {
+            e.unusable[j] = 1;
+            e.J.col(j).setZero();
+            e.note[j] = "target " + pb_.targets[t].name + ": the sensitivity run failed (" + run.failure +
+                        "): the column is unusable (zero), " + pb_.parameters[j].name + " undetermined here";
+          }
+      }
     }
+    if (need_r && !e.failure.empty() && log_)
+      log_("fit: the simulation failed at " + describe(e.theta) + " (" + e.failure + ")");
   }
 
   std::shared_ptr<Entry> find(const std::vector<double>& theta) {
@@ -545,7 +631,20 @@ class Evaluator {
     return nullptr;
   }
 
+  // "k_b=1.5e-08, k_w=0.01": a point in natural units, for messages.
+  std::string describe(const std::vector<double>& theta) const {
+    std::string s;
+    for (size_t j = 0; j < theta.size(); ++j) {
+      char v[64];
+      std::snprintf(v, sizeof v, "%s%s=%.6g", j ? ", " : "", pb_.parameters[j].name.c_str(),
+                    to_natural(pb_.parameters[j], theta[j]));
+      s += v;
+    }
+    return s;
+  }
+
   const FitProblem& pb_;
+  std::function<void(const std::string&)> log_;
   int m_ = 0;
   std::vector<int> offset_;
   std::deque<std::shared_ptr<Entry>> cache_;
@@ -566,6 +665,9 @@ class SampleCost : public ceres::CostFunction {
     for (int j = 0; j < p_; ++j) theta[j] = parameters[j][0];
     if (!ev_.inside(theta)) return false;
     const auto e = ev_.evaluate(theta, jacobians != nullptr);
+    // A failed simulation at θ has no residuals: the evaluation fails, so
+    // Ceres rejects the step (and stops at the start point).
+    if (!e->failure.empty()) return false;
     residuals[0] = e->r[index_];
     if (!std::isfinite(residuals[0])) return false;
     if (jacobians)
@@ -771,7 +873,7 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
       run.log("fit: resuming from " + run.checkpoint + " at iteration " + std::to_string(offset));
   }
 
-  Evaluator ev(pb);
+  Evaluator ev(pb, run.log);
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -823,10 +925,15 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   ceres::Solve(so, &problem, &summary);
 
   // Best point, its residuals and Jacobian (cached by the last iteration).
+  // Ceres never accepts a point whose simulation failed, so only the start
+  // (or the checkpoint's point) can be one: then nothing was fitted, and
+  // what can be written is the start with the targets that did run.
   const auto e = ev.evaluate(theta, true);
   const int m = ev.num_residuals();
-  res.cost = 0.5 * e->r.squaredNorm();
-  res.edm = expected_distance_to_minimum(e->r, e->J);
+  const bool failed_point = !e->failure.empty();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  res.cost = failed_point ? nan : 0.5 * e->r.squaredNorm();
+  res.edm = failed_point ? nan : expected_distance_to_minimum(e->r, e->J);
   res.converged = summary.termination_type == ceres::CONVERGENCE ||
                   (summary.termination_type == ceres::USER_SUCCESS && state.edm_converged);
   res.message = summary.message;
@@ -839,13 +946,20 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
     res.message = line;
   }
   if (so.max_num_iterations == 0) res.message = "no iterations left (max_iterations reached before resuming)";
+  if (failed_point) {
+    res.converged = false;
+    res.message = std::string("the simulation failed at ") +
+                  (run.resume ? "the checkpoint's point" : "the start point") + " (" + e->failure +
+                  "); nothing was fitted: change the start or the bounds";
+    if (run.log) run.log("fit: " + res.message);
+  }
 
   // The covariance's Jacobian: central differences of curves that jump
   // between equilibria within the step measure the jumps, not the slope
   // (the roughness below), and give stds far too small. Where the targets
   // admit them, analytic sensitivities at the best point replace those
   // blocks (covariance_jacobian = "auto"); the fit's own path is unchanged.
-  if (pb.options.jacobian == "analytic" || pb.options.covariance_jacobian == "fit") {
+  if (pb.options.jacobian == "analytic" || pb.options.covariance_jacobian == "fit" || failed_point) {
     for (int j = 0; j < p; ++j) {
       bool enters = false;
       for (const TargetSpec& t : pb.targets) enters = enters || parameter_affects(t, pb.parameters[j].id);
@@ -877,7 +991,7 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
     std::vector<std::pair<const double*, const double*>> pairs;
     for (int a = 0; a < p; ++a)
       for (int b = a; b < p; ++b) pairs.emplace_back(blocks[a], blocks[b]);
-    if (covariance.Compute(pairs, &problem)) {
+    if (!failed_point && covariance.Compute(pairs, &problem)) {
       for (int a = 0; a < p; ++a)
         for (int b = a; b < p; ++b) {
           double c = 0;
@@ -898,8 +1012,12 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   std::vector<int> determined(p, 1);
   std::vector<int> live;
   for (int j = 0; j < p; ++j) {
-    if (!(norms[j] > 1e-9 * top) || !(norms[j] > 0)) determined[j] = 0;
+    // A column a failed run left unusable is zero too, but say why.
+    const bool unusable = j < static_cast<int>(e->unusable.size()) && e->unusable[j];
+    if (unusable || failed_point || !(norms[j] > 1e-9 * top) || !(norms[j] > 0)) determined[j] = 0;
     else live.push_back(j);
+    if (j < static_cast<int>(e->note.size()) && !e->note[j].empty())
+      res.notes.push_back(pb.parameters[j].name + "'s Jacobian column at the best point: " + e->note[j]);
   }
   if (!live.empty()) {
     Eigen::MatrixXd Js(m, live.size());
@@ -969,14 +1087,15 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
     tf.x = ts.x;
     tf.y_target = ts.y;
     double ss = 0;
+    const bool target_failed = t < e->failed.size() && e->failed[t];
     for (size_t i = 0; i < ts.x.size(); ++i) {
-      const double y = ts.y[i] + e->r[off + i] * ts.scale_at(i) / ts.weight;
+      const double y = target_failed ? nan : ts.y[i] + e->r[off + i] * ts.scale_at(i) / ts.weight;
       tf.y_fit.push_back(y);
       ss += (y - ts.y[i]) * (y - ts.y[i]);
     }
     tf.rms = std::sqrt(ss / ts.x.size());
     tf.relative_rms = tf.rms / ts.scale;
-    tf.complete = e->complete.empty() || e->complete[t];
+    tf.complete = (e->complete.empty() || e->complete[t]) && !target_failed;
     off += static_cast<int>(ts.x.size());
     res.targets.push_back(tf);
   }

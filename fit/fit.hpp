@@ -172,6 +172,9 @@ struct FitResult {
   std::vector<std::vector<double>> correlation;          // p × p (NaN rows for undetermined)
   std::vector<FitIteration> history;
   std::vector<TargetFit> targets;
+  // Why a parameter's Jacobian column at the best point is one-sided or
+  // unusable (a perturbed run failed), one line each; empty when none.
+  std::vector<std::string> notes;
   bool converged = false;
   std::string message;         // Ceres' termination message (or the EDM test's)
   double edm = std::numeric_limits<double>::quiet_NaN();  // at the best point (FitOptions::edm_tolerance)

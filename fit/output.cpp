@@ -56,6 +56,11 @@ void write_fit_result(const std::string& path, const FitProblem& pb, const FitRe
   f.attr("/fit", "wall_s", r.wall_s, "s");
   f.attr("/fit", "jacobian", pb.options.jacobian);
   f.attr("/fit", "loss", pb.options.loss);
+  {
+    std::string notes;
+    for (const auto& n : r.notes) notes += (notes.empty() ? "" : "\n") + n;
+    f.attr("/fit", "notes", notes);
+  }
   f.write("/fit/value", r.value, {p});
   f.write("/fit/std", r.std, {p});
   f.write("/fit/start", r.start, {p});
@@ -139,7 +144,9 @@ std::string fit_json(const FitResult& r) {
     o << (t ? ", " : "") << json_string(r.targets[t].name) << ": {\"rms\": " << json_number(r.targets[t].rms)
       << ", \"relative_rms\": " << json_number(r.targets[t].relative_rms)
       << ", \"complete\": " << (r.targets[t].complete ? "true" : "false") << "}";
-  o << "}, \"cost\": " << json_number(r.cost) << ", \"edm\": " << json_number(r.edm) << ", \"iterations\": "
+  o << "}, \"notes\": [";
+  for (size_t k = 0; k < r.notes.size(); ++k) o << (k ? ", " : "") << json_string(r.notes[k]);
+  o << "], \"cost\": " << json_number(r.cost) << ", \"edm\": " << json_number(r.edm) << ", \"iterations\": "
     << (r.history.empty() ? 0 : r.history.back().iteration) << ", \"simulations\": " << r.simulations
     << ", \"wall_s\": " << json_number(r.wall_s) << ", \"resumed\": " << (r.resumed ? "true" : "false") << "}";
   return o.str();

@@ -1,0 +1,165 @@
+// Small, fast fits (4 × 4 and 3 × 3 garters, few load steps, one or two
+// iterations) that check how the fitter treats failed simulations,
+// checkpoints and its history; fit_recovery_test holds the long recovery fits.
+#include "fit/fit.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "sim/errors.hpp"
+#include "sim/hdf5_io.hpp"
+
+namespace knitcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+class FitRun : public testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("knitcal_fit_run_" + std::string(testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  void write(const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  // A tensile CSV with the given strains and forces.
+  void write_curve(const std::string& name, const std::vector<double>& x, const std::vector<double>& y) {
+    std::ostringstream s;
+    s.precision(17);
+    s << "strain,force_N_per_m\n";
+    for (size_t i = 0; i < x.size(); ++i) s << x[i] << "," << y[i] << "\n";
+    write(name, s.str());
+  }
+
+  FitProblem load(const std::string& text) {
+    write("fit.toml", text);
+    return load_fit_file(path("fit.toml"));
+  }
+
+  fs::path dir_;
+};
+
+// The acrylic garter's geometry (data/fits/acrylic_garter.toml) on a small
+// swatch, k_w = 0.1 N: its course pull mounts at zero force (max_force given)
+// for k_b from 4.5e-8 to 8e-8 N·m² and fails to mount ("no clamp position
+// within 30 % of the layout gauge gives zero force") from 9e-8 up to 1e-6
+// (measured on 4 × 4, 3 load steps to strain 0.2, max_force 10 N/m); the
+// 3 × 3 swatch's course pull fails at every k_b measured (1e-9 to 1e-6).
+std::string acrylic_swatch(int n) {
+  return "[swatch]\npattern = \"garter\"\ncourses = " + std::to_string(n) + "\nwales = " + std::to_string(n) +
+         "\nloop_width_mm = 2.4\nloop_height_mm = 2.0\nyarn_radius_mm = 0.54\nyarn_length_per_stitch_mm = 10.55\n\n"
+         "[material]\npreset = \"sweater\"\nwrapping_stiffness_N = 0.1\n\n";
+}
+
+std::string course_target(const std::string& curve, const std::string& extra = "") {
+  return "[[targets]]\nname = \"course\"\nprotocol = \"tensile\"\ndirection = \"course\"\neffects = \"-friction\"\n"
+         "set = [\"load_steps=3\", \"max_strain=0.2\", \"max_force_N_per_m=10\"]\ncurve = \"" +
+         curve + "\"\n" + extra + "\n";
+}
+
+std::string wale_target(const std::string& curve, const std::string& extra = "") {
+  return "[[targets]]\nname = \"wale\"\nprotocol = \"tensile\"\ndirection = \"wale\"\neffects = \"-friction\"\n"
+         "set = [\"load_steps=3\"]\ncurve = \"" +
+         curve + "\"\n" + extra + "\n";
+}
+
+const std::vector<double> kStrains = {0.05, 0.1, 0.15, 0.2};
+
+// A start point whose simulation fails is not a fit: before, the failed run
+// was scored as y = 0 (cost n/2 with scale "rms"), its zero Jacobian ended
+// Ceres on the gradient test, and the fit reported "converged" there. Now
+// the fit stops with a message naming the target and the failure, and the
+// result (start values, NaN cost, the target incomplete) can still be written.
+TEST_F(FitRun, FailedSimulationAtTheStartStopsTheFitAndSaysWhy) {
+  write_curve("course.csv", kStrains, {0.5, 1.0, 1.5, 2.0});
+  const FitProblem pb = load(acrylic_swatch(3) + "[[parameters]]\nname = \"k_b\"\nlower = 1e-9\nupper = 1e-6\n"
+                                                 "start = 7e-8\n\n" +
+                             course_target("course.csv") + "[fit]\nmax_iterations = 2\n");
+  std::vector<std::string> lines;
+  FitRunOptions run;
+  run.log = [&](const std::string& l) { lines.push_back(l); };
+  const FitResult r = run_fit(pb, run);
+  EXPECT_FALSE(r.converged) << r.message;
+  EXPECT_NE(r.message.find("start point"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("target course"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("mounting the swatch"), std::string::npos) << r.message;
+  EXPECT_TRUE(std::isnan(r.cost)) << r.cost;
+  ASSERT_EQ(r.value.size(), 1u);
+  EXPECT_NEAR(r.value[0], pb.parameters[0].start, 1e-12 * pb.parameters[0].start);
+  EXPECT_FALSE(r.determined[0]);
+  EXPECT_TRUE(std::isnan(r.std[0]));
+  ASSERT_EQ(r.targets.size(), 1u);
+  EXPECT_FALSE(r.targets[0].complete);
+  for (double y : r.targets[0].y_fit) EXPECT_TRUE(std::isnan(y));
+  // What can be written is written.
+  write_fit_result(path("out.h5"), pb, r, "test");
+  EXPECT_EQ(h5::File::open(path("out.h5")).read_attr_string("/fit", "message"), r.message);
+}
+
+// A candidate whose simulation fails is rejected, never accepted. Two
+// targets pull k_b opposite ways: the wale curve (from k_b = 3e-7, where
+// the course pull cannot mount) upwards with weight 4, the course curve
+// (the negative of the start's: any failed run scored as y = 0 beats it)
+// downwards. Before, the first step went up into the failing range and was
+// accepted at the fake cost; now every accepted point, and the best, mounts.
+TEST_F(FitRun, CandidateWhoseSimulationFailsIsNeverAccepted) {
+  const std::string parameters = "[[parameters]]\nname = \"k_b\"\nlower = 4.5e-8\nupper = 1e-6\nstart = 7e-8\n\n";
+  const std::vector<double> ones(kStrains.size(), 1.0);
+  write_curve("course.csv", kStrains, ones);
+  write_curve("wale.csv", kStrains, ones);
+  const std::string text = acrylic_swatch(4) + parameters + course_target("course.csv") +
+                           wale_target("wale.csv", "weight = 4\n") + "[fit]\nmax_iterations = 2\n";
+  FitProblem pb = load(text);
+  // The targets: course = −(the start's course curve), wale = the wale curve at k_b = 3e-7.
+  std::vector<int> complete;
+  const auto start = simulate_targets(pb, pb.material, &complete);
+  ASSERT_EQ(complete, (std::vector<int>{1, 1}));
+  Material stiff = pb.material;
+  set_parameter(stiff, FitParameter::BendingStiffness, 3e-7);
+  const auto truth = simulate_targets(pb, stiff, &complete);
+  ASSERT_EQ(complete[1], 1);
+  ASSERT_EQ(complete[0], 0) << "the course pull must fail to mount at k_b = 3e-7 for this test";
+  std::vector<double> course(start[0].size());
+  for (size_t i = 0; i < course.size(); ++i) course[i] = -start[0][i];
+  write_curve("course.csv", kStrains, course);
+  write_curve("wale.csv", kStrains, truth[1]);
+  pb = load(text);
+
+  std::vector<std::string> lines;
+  FitRunOptions run;
+  run.log = [&](const std::string& l) { lines.push_back(l); };
+  const FitResult r = run_fit(pb, run);
+  // The first step does go into the failing range (the premise of the test).
+  bool failed_candidate = false;
+  for (const auto& l : lines) failed_candidate = failed_candidate || l.find("the simulation failed at") != std::string::npos;
+  EXPECT_TRUE(failed_candidate);
+  // The best point's simulations all ran: every target complete, finite cost.
+  for (const auto& t : r.targets) EXPECT_TRUE(t.complete) << t.name << " at k_b = " << r.value[0];
+  EXPECT_TRUE(std::isfinite(r.cost));
+  Material best = pb.material;
+  set_parameter(best, FitParameter::BendingStiffness, r.value[0]);
+  simulate_targets(pb, best, &complete);
+  EXPECT_EQ(complete, (std::vector<int>{1, 1})) << "k_b = " << r.value[0];
+  // And so did every accepted point of the history.
+  for (const auto& h : r.history) {
+    Material m = pb.material;
+    set_parameter(m, FitParameter::BendingStiffness, h.values[0]);
+    simulate_targets(pb, m, &complete);
+    EXPECT_EQ(complete[0], 1) << "iteration " << h.iteration << ", k_b = " << h.values[0];
+  }
+}
+
+}  // namespace
+}  // namespace knitcal
