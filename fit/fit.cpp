@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <filesystem>
 #include <memory>
@@ -703,6 +704,79 @@ void write_history(h5::File& f, const FitProblem& pb, const std::vector<FitItera
   }
 }
 
+// The parsed problem a checkpoint belongs to, one "key = value" line each:
+// the swatch, the start material, every parameter (log flag, bounds,
+// start) and every target (protocol options, effects, curve samples as a
+// hash, weight, scale). --resume refuses a checkpoint whose lines differ.
+std::string toml_number(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+std::vector<std::pair<std::string, std::string>> problem_signature(const FitProblem& pb) {
+  std::vector<std::pair<std::string, std::string>> out;
+  const auto num = toml_number;
+  auto lines = [&](const std::string& prefix, const std::string& text) {
+    std::string section;
+    size_t i = 0;
+    while (i < text.size()) {
+      size_t e = text.find('\n', i);
+      if (e == std::string::npos) e = text.size();
+      std::string l = text.substr(i, e - i);
+      i = e + 1;
+      if (l.empty() || l[0] == '#') continue;
+      if (l[0] == '[') {
+        section = l;
+        continue;
+      }
+      const size_t eq = l.find(" = ");
+      if (eq == std::string::npos) out.emplace_back(prefix + section, l);
+      else out.emplace_back(prefix + section + " " + l.substr(0, eq), l.substr(eq + 3));
+    }
+  };
+  lines("swatch", pb.swatch.to_toml());
+  lines("material", pb.material.to_toml());
+  for (size_t j = 0; j < pb.parameters.size(); ++j) {
+    const ParameterSpec& p = pb.parameters[j];
+    const std::string k = "parameters[" + std::to_string(j) + "].";
+    out.emplace_back(k + "name", p.name);
+    out.emplace_back(k + "log", p.log ? "true" : "false");
+    out.emplace_back(k + "lower", num(p.lower));
+    out.emplace_back(k + "upper", num(p.upper));
+    out.emplace_back(k + "start", num(p.start));
+  }
+  for (size_t t = 0; t < pb.targets.size(); ++t) {
+    const TargetSpec& ts = pb.targets[t];
+    const std::string k = "targets[" + std::to_string(t) + "].";
+    out.emplace_back(k + "name", ts.name);
+    lines(k + "protocol ", protocol_options_toml(ts.protocol));
+    out.emplace_back(k + "effects", ts.effects.to_string());
+    out.emplace_back(k + "data", ts.data == CurveData::Recovery ? "recovery" : "force");
+    out.emplace_back(k + "branch", ts.branch == Branch::Unload ? "unload" : "load");
+    // FNV-1a over the samples' bytes: the same curve, cropped the same way.
+    std::uint64_t h = 1469598103934665603ull;
+    for (const auto* v : {&ts.x, &ts.y})
+      for (double d : *v) {
+        unsigned char bytes[sizeof d];
+        std::memcpy(bytes, &d, sizeof d);
+        for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
+      }
+    char hash[64];
+    std::snprintf(hash, sizeof hash, "%zu samples, hash %016llx", ts.x.size(), static_cast<unsigned long long>(h));
+    out.emplace_back(k + "samples", hash);
+    out.emplace_back(k + "weight", num(ts.weight));
+    out.emplace_back(k + "scale", ts.scale_kind + " " + num(ts.scale));
+  }
+  return out;
+}
+
+std::string signature_text(const std::vector<std::pair<std::string, std::string>>& sig) {
+  std::string s;
+  for (const auto& [k, v] : sig) s += k + " = " + v + "\n";
+  return s;
+}
+
 struct Checkpoint {
   std::vector<double> theta;
   std::vector<FitIteration> history;
@@ -720,7 +794,11 @@ void write_checkpoint(const std::string& path, const FitProblem& pb, const Check
   f.attr("/", "trust_region_radius", c.radius);
   f.attr("/", "wall_s", c.wall_s, "s");
   f.attr("/", "simulations", static_cast<std::int64_t>(c.simulations));
-  f.write("/theta", c.theta, {c.theta.size()});
+  f.attr("/", "signature", signature_text(problem_signature(pb)));
+  // Natural units: what the point is, whatever coordinates a fit uses.
+  std::vector<double> values;
+  for (size_t j = 0; j < c.theta.size(); ++j) values.push_back(to_natural(pb.parameters[j], c.theta[j]));
+  f.write("/values", values, {values.size()});
   write_history(f, pb, c.history);
   f.commit();
 }
@@ -733,8 +811,49 @@ Checkpoint read_checkpoint(const std::string& path, const FitProblem& pb) {
   if (f.read_attr_string("/", "names") != join_names(pb))
     throw ConfigError(path, "names", f.read_attr_string("/", "names"),
                       "the checkpoint fits other parameters than " + pb.source + " (" + join_names(pb) + ")");
+  // The same problem: a checkpoint of another fit (other bounds, log flags,
+  // targets, ...) would continue that fit's path as if it were this one's.
+  if (!f.has_attr("/", "signature") || !f.exists("/values"))
+    throw ConfigError(path, "signature", "",
+                      "the checkpoint does not record which problem it belongs to (written by an older knitcal); "
+                      "start " + pb.source + " afresh without --resume");
+  {
+    std::vector<std::pair<std::string, std::string>> stored;
+    const std::string text = f.read_attr_string("/", "signature");
+    for (size_t i = 0; i < text.size();) {
+      size_t e = text.find('\n', i);
+      if (e == std::string::npos) e = text.size();
+      const std::string l = text.substr(i, e - i);
+      i = e + 1;
+      const size_t eq = l.find(" = ");
+      if (eq != std::string::npos) stored.emplace_back(l.substr(0, eq), l.substr(eq + 3));
+    }
+    const auto now = problem_signature(pb);
+    for (size_t k = 0; k < std::max(stored.size(), now.size()); ++k) {
+      if (k < stored.size() && k < now.size() && stored[k] == now[k]) continue;
+      if (k < stored.size() && k < now.size() && stored[k].first == now[k].first)
+        throw ConfigError(path, stored[k].first, stored[k].second,
+                          "the checkpoint belongs to another fit: " + pb.source + " has " + now[k].first + " = " +
+                              now[k].second + "; start afresh without --resume");
+      const std::string what = k < stored.size() ? stored[k].first + " = " + stored[k].second : "nothing";
+      throw ConfigError(path, k < stored.size() ? stored[k].first : "signature", what,
+                        "the checkpoint belongs to another fit: " + pb.source + " has " +
+                            (k < now.size() ? now[k].first + " = " + now[k].second : "nothing") +
+                            " in its place; start afresh without --resume");
+    }
+  }
   Checkpoint c;
-  c.theta = f.read_doubles("/theta");
+  const std::vector<double> values = f.read_doubles("/values");
+  for (size_t j = 0; j < values.size() && j < pb.parameters.size(); ++j) {
+    const ParameterSpec& p = pb.parameters[j];
+    // (A point on a bound comes back through exp(ln v) within round-off.)
+    const double slack = 1e-12 * std::max(std::abs(p.lower), std::abs(p.upper));
+    if (!(values[j] >= p.lower - slack && values[j] <= p.upper + slack))
+      throw ConfigError(path, "values", toml_number(values[j]),
+                        "the checkpoint's " + p.name + " lies outside " + pb.source + "'s bounds");
+    c.theta.push_back(std::clamp(to_internal(p, std::clamp(values[j], p.lower, p.upper)), to_internal(p, p.lower),
+                                 to_internal(p, p.upper)));
+  }
   c.radius = f.read_attr_double("/", "trust_region_radius");
   c.wall_s = f.read_attr_double("/", "wall_s");
   c.simulations = static_cast<int>(f.read_attr_int("/", "simulations"));
@@ -748,12 +867,9 @@ Checkpoint read_checkpoint(const std::string& path, const FitProblem& pb) {
     for (const auto& v : vals) h.values.push_back(v[i]);
     c.history.push_back(h);
   }
-  for (size_t j = 0; j < pb.parameters.size(); ++j) {
-    const ParameterSpec& p = pb.parameters[j];
-    if (c.theta.size() != pb.parameters.size() || !std::isfinite(c.theta[j]) ||
-        c.theta[j] < to_internal(p, p.lower) - 1e-12 || c.theta[j] > to_internal(p, p.upper) + 1e-12)
-      throw InputError(path + ": checkpoint parameters are outside the fit file's bounds");
-  }
+  if (c.theta.size() != pb.parameters.size())
+    throw ConfigError(path, "values", std::to_string(values.size()) + " values",
+                      "expected one per parameter of " + pb.source + " (" + std::to_string(pb.parameters.size()) + ")");
   return c;
 }
 

@@ -48,6 +48,11 @@ class FitRun : public testing::Test {
     return load_fit_file(path("fit.toml"));
   }
 
+  // k_w of a 3 × 3 acrylic-geometry garter's wale pull (a fixed strain
+  // grid, no zero-force search: it runs at every k_w), a fraction of a
+  // second a run.
+  FitProblem load_small(const std::string& fit = "");
+
   fs::path dir_;
 };
 
@@ -76,6 +81,12 @@ std::string wale_target(const std::string& curve, const std::string& extra = "")
 }
 
 const std::vector<double> kStrains = {0.05, 0.1, 0.15, 0.2};
+
+FitProblem FitRun::load_small(const std::string& fit) {
+  write_curve("wale.csv", kStrains, {0.2, 0.5, 1.0, 1.6});
+  return load(acrylic_swatch(3) + "[[parameters]]\nname = \"k_w\"\nlower = 0.01\nupper = 1\nstart = 0.1\n\n" +
+              wale_target("wale.csv") + fit);
+}
 
 // A start point whose simulation fails is not a fit: before, the failed run
 // was scored as y = 0 (cost n/2 with scale "rms"), its zero Jacobian ended
@@ -159,6 +170,52 @@ TEST_F(FitRun, CandidateWhoseSimulationFailsIsNeverAccepted) {
     simulate_targets(pb, m, &complete);
     EXPECT_EQ(complete[0], 1) << "iteration " << h.iteration << ", k_b = " << h.values[0];
   }
+}
+
+// --resume continues only the fit that wrote the checkpoint: a checkpoint
+// stores the parsed problem's signature (bounds, log flags, starts, target
+// samples and options, ...) and the point in natural units; before, only the
+// parameter names were compared, so a checkpoint written with log = true
+// was read back with log = false as k_w = ln k_w (or with other bounds,
+// other curves) without a word.
+TEST_F(FitRun, ResumeRefusesACheckpointOfAnotherFit) {
+  const FitProblem pb = load_small("[fit]\nmax_iterations = 0\n");
+  FitRunOptions first;
+  first.checkpoint = path("fit.checkpoint");
+  run_fit(pb, first);
+  ASSERT_TRUE(fs::exists(first.checkpoint));
+  FitRunOptions resume = first;
+  resume.resume = true;
+  auto expect_refused = [&](const FitProblem& other, const std::string& key, const std::string& value) {
+    try {
+      run_fit(other, resume);
+      ADD_FAILURE() << "resumed a checkpoint of another fit (" << key << ")";
+    } catch (const ConfigError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(e.source(), first.checkpoint) << what;
+      EXPECT_EQ(e.key(), key) << what;
+      EXPECT_EQ(e.value(), value) << what;
+      EXPECT_NE(what.find(pb.source), std::string::npos) << what;
+    }
+  };
+  FitProblem linear = pb;
+  linear.parameters[0].log = false;
+  expect_refused(linear, "parameters[0].log", "true");
+  FitProblem bounds = pb;
+  bounds.parameters[0].upper = 2.0;
+  expect_refused(bounds, "parameters[0].upper", "1");
+  FitProblem curve = pb;
+  curve.targets[0].y[1] *= 1.01;
+  try {
+    run_fit(curve, resume);
+    ADD_FAILURE() << "resumed with another target curve";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "targets[0].samples") << e.what();
+  }
+  // The same problem resumes.
+  const FitResult r = run_fit(pb, resume);
+  EXPECT_TRUE(r.resumed);
+  EXPECT_NEAR(r.value[0], pb.parameters[0].start, 1e-12 * pb.parameters[0].start);
 }
 
 }  // namespace
