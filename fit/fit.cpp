@@ -691,11 +691,19 @@ std::string join_names(const FitProblem& pb) {
 void write_history(h5::File& f, const FitProblem& pb, const std::vector<FitIteration>& h) {
   f.create_group("/history");
   const std::uint64_t n = h.size();
-  std::vector<std::int32_t> it;
-  std::vector<double> cost, wall;
-  for (const auto& x : h) it.push_back(x.iteration), cost.push_back(x.cost), wall.push_back(x.wall_s);
+  std::vector<std::int32_t> it, accepted;
+  std::vector<double> cost, candidate, wall;
+  for (const auto& x : h) {
+    it.push_back(x.iteration);
+    cost.push_back(x.cost);
+    candidate.push_back(x.candidate_cost);
+    accepted.push_back(x.accepted ? 1 : 0);
+    wall.push_back(x.wall_s);
+  }
   f.write("/history/iteration", it, {n});
   f.write("/history/cost", cost, {n});
+  f.write("/history/candidate_cost", candidate, {n});
+  f.write("/history/accepted", accepted, {n});
   f.write("/history/wall_s", wall, {n}, "s");
   for (size_t j = 0; j < pb.parameters.size(); ++j) {
     std::vector<double> v;
@@ -860,10 +868,12 @@ Checkpoint read_checkpoint(const std::string& path, const FitProblem& pb) {
   const auto it = f.read_ints("/history/iteration");
   const auto cost = f.read_doubles("/history/cost");
   const auto wall = f.read_doubles("/history/wall_s");
+  const auto candidate = f.read_doubles("/history/candidate_cost");
+  const auto accepted = f.read_ints("/history/accepted");
   std::vector<std::vector<double>> vals;
   for (const auto& p : pb.parameters) vals.push_back(f.read_doubles("/history/" + p.name));
   for (size_t i = 0; i < it.size(); ++i) {
-    FitIteration h{it[i], cost[i], wall[i], {}};
+    FitIteration h{it[i], cost[i], wall[i], {}, candidate.at(i), accepted.at(i) != 0};
     for (const auto& v : vals) h.values.push_back(v[i]);
     c.history.push_back(h);
   }
@@ -888,11 +898,21 @@ class Progress : public ceres::IterationCallback {
 
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     const double wall = state_.wall_s0 + std::chrono::duration<double>(Clock::now() - t0_).count();
+    // Ceres reports a rejected step with the candidate's cost (the largest
+    // double when it could not be evaluated) while the parameters stay at
+    // the accepted point: the row pairs the accepted point with its own
+    // cost and keeps the candidate's apart.
+    const bool accepted = s.iteration == 0 || s.step_is_successful;
+    if (accepted) accepted_cost_ = s.cost;
     // Iteration 0 of a resumed solve repeats the checkpoint's last point.
     if (!(offset_ > 0 && s.iteration == 0)) {
       FitIteration h;
       h.iteration = offset_ + s.iteration;
-      h.cost = s.cost;
+      h.cost = accepted_cost_;
+      h.accepted = accepted;
+      h.candidate_cost = accepted || (s.step_is_valid && s.cost < std::numeric_limits<double>::max())
+                             ? s.cost
+                             : std::numeric_limits<double>::quiet_NaN();
       h.wall_s = wall;
       for (size_t j = 0; j < theta_.size(); ++j) h.values.push_back(to_natural(pb_.parameters[j], theta_[j]));
       state_.cp.history.push_back(h);
@@ -920,10 +940,19 @@ class Progress : public ceres::IterationCallback {
         values += v;
       }
       const double per = done > 0 ? (wall - state_.cp.history.front().wall_s) / std::max(1, done) : 0;
+      std::string rejected;
+      if (!accepted) {
+        char c[96];
+        if (s.step_is_valid && s.cost < std::numeric_limits<double>::max())
+          std::snprintf(c, sizeof c, " (step rejected: candidate cost %.6g)", s.cost);
+        else
+          std::snprintf(c, sizeof c, " (step rejected: no candidate could be evaluated)");
+        rejected = c;
+      }
       std::snprintf(line, sizeof line,
                     "fit: iteration %d/%d, cost %.6g%s, %s; %.0f s elapsed, %d simulations, at most %.0f s left",
-                    done, max_, s.cost, s.iteration > 0 && !s.step_is_successful ? " (step rejected)" : "",
-                    values.c_str(), wall, state_.cp.simulations, per * std::max(0, max_ - done));
+                    done, max_, accepted_cost_, rejected.c_str(), values.c_str(), wall, state_.cp.simulations,
+                    per * std::max(0, max_ - done));
       run_.log(line);
     }
     return stop ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
@@ -937,6 +966,7 @@ class Progress : public ceres::IterationCallback {
   Evaluator& ev_;
   int offset_, max_;
   Clock::time_point t0_;
+  double accepted_cost_ = std::numeric_limits<double>::quiet_NaN();  // of the point the parameters hold
 };
 
 }  // namespace

@@ -140,9 +140,15 @@ Curve read_target_curve(const std::string& path, CurveData data, const std::stri
 
 struct FitIteration {
   int iteration = 0;
-  double cost = 0;
+  double cost = 0;             // of the accepted point (`values`) after this iteration
   double wall_s = 0;
-  std::vector<double> values;  // natural units
+  std::vector<double> values;  // natural units: the accepted point
+  // The step's candidate: its cost (the accepted cost when the step was
+  // taken, NaN when there was no candidate or it could not be evaluated:
+  // outside the box, or its simulation failed) and whether it was accepted
+  // (iteration 0: the start, accepted).
+  double candidate_cost = std::numeric_limits<double>::quiet_NaN();
+  bool accepted = true;
 };
 
 struct TargetFit {

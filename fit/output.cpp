@@ -92,11 +92,19 @@ void write_fit_result(const std::string& path, const FitProblem& pb, const FitRe
 
   f.create_group("/history");
   const std::uint64_t n = r.history.size();
-  std::vector<std::int32_t> it;
-  std::vector<double> cost, wall;
-  for (const auto& h : r.history) it.push_back(h.iteration), cost.push_back(h.cost), wall.push_back(h.wall_s);
+  std::vector<std::int32_t> it, accepted;
+  std::vector<double> cost, candidate, wall;
+  for (const auto& h : r.history) {
+    it.push_back(h.iteration);
+    cost.push_back(h.cost);
+    candidate.push_back(h.candidate_cost);
+    accepted.push_back(h.accepted ? 1 : 0);
+    wall.push_back(h.wall_s);
+  }
   f.write("/history/iteration", it, {n});
   f.write("/history/cost", cost, {n});
+  f.write("/history/candidate_cost", candidate, {n});
+  f.write("/history/accepted", accepted, {n});
   f.write("/history/wall_s", wall, {n}, "s");
   for (size_t j = 0; j < p; ++j) {
     std::vector<double> v;

@@ -51,7 +51,7 @@ class FitRun : public testing::Test {
   // k_w of a 3 × 3 acrylic-geometry garter's wale pull (a fixed strain
   // grid, no zero-force search: it runs at every k_w), a fraction of a
   // second a run.
-  FitProblem load_small(const std::string& fit = "");
+  FitProblem load_small(const std::string& fit = "", const std::string& bounds = "lower = 0.01\nupper = 1\n");
 
   fs::path dir_;
 };
@@ -82,10 +82,24 @@ std::string wale_target(const std::string& curve, const std::string& extra = "")
 
 const std::vector<double> kStrains = {0.05, 0.1, 0.15, 0.2};
 
-FitProblem FitRun::load_small(const std::string& fit) {
-  write_curve("wale.csv", kStrains, {0.2, 0.5, 1.0, 1.6});
-  return load(acrylic_swatch(3) + "[[parameters]]\nname = \"k_w\"\nlower = 0.01\nupper = 1\nstart = 0.1\n\n" +
+FitProblem FitRun::load_small(const std::string& fit, const std::string& bounds) {
+  if (!fs::exists(dir_ / "wale.csv")) write_curve("wale.csv", kStrains, {0.2, 0.5, 1.0, 1.6});
+  return load(acrylic_swatch(3) + "[[parameters]]\nname = \"k_w\"\n" + bounds + "start = 0.1\n\n" +
               wale_target("wale.csv") + fit);
+}
+
+// ½ Σ r² of the problem at k_w = value (scale "rms", weight 1, no loss).
+double cost_at(const FitProblem& pb, double value) {
+  Material m = pb.material;
+  set_parameter(m, pb.parameters[0].id, value);
+  const auto y = simulate_targets(pb, m);
+  double c = 0;
+  for (size_t t = 0; t < pb.targets.size(); ++t)
+    for (size_t i = 0; i < y[t].size(); ++i) {
+      const double r = (y[t][i] - pb.targets[t].y[i]) * pb.targets[t].weight / pb.targets[t].scale_at(i);
+      c += 0.5 * r * r;
+    }
+  return c;
 }
 
 // A start point whose simulation fails is not a fit: before, the failed run
@@ -216,6 +230,51 @@ TEST_F(FitRun, ResumeRefusesACheckpointOfAnotherFit) {
   const FitResult r = run_fit(pb, resume);
   EXPECT_TRUE(r.resumed);
   EXPECT_NEAR(r.value[0], pb.parameters[0].start, 1e-12 * pb.parameters[0].start);
+}
+
+// Each /history row is the accepted point after that iteration with its own
+// cost; a rejected step's candidate cost is kept apart (candidate_cost) and
+// flagged (accepted = 0). Before, a rejected row paired the candidate's
+// cost (here the largest double: the candidate left the box) with the
+// accepted point's parameters. Bounds ±5 % around the start and a target 5×
+// the start's curve make the first step leave the box.
+TEST_F(FitRun, HistoryPairsEachPointWithItsOwnCost) {
+  const std::string bounds = "lower = 0.095\nupper = 0.105\n";
+  FitProblem pb = load_small("", bounds);
+  const auto start = simulate_targets(pb, pb.material);
+  std::vector<double> y = start[0];
+  for (double& v : y) v *= 5;
+  write_curve("wale.csv", kStrains, y);
+  pb = load_small("[fit]\nmax_iterations = 2\n", bounds);
+  const FitResult r = run_fit(pb);
+  ASSERT_EQ(r.history.size(), 3u);
+  EXPECT_TRUE(r.history[0].accepted);
+  bool rejected = false;
+  for (size_t i = 0; i < r.history.size(); ++i) {
+    const FitIteration& h = r.history[i];
+    EXPECT_NEAR(h.cost, cost_at(pb, h.values[0]), 1e-9 * h.cost) << "iteration " << h.iteration;
+    if (h.accepted) {
+      EXPECT_EQ(h.candidate_cost, h.cost) << "iteration " << h.iteration;
+    } else {
+      rejected = true;
+      ASSERT_GT(i, 0u);
+      EXPECT_EQ(h.cost, r.history[i - 1].cost);
+      EXPECT_EQ(h.values, r.history[i - 1].values);
+      EXPECT_FALSE(h.candidate_cost <= h.cost) << h.candidate_cost;  // NaN (not evaluated) or worse
+    }
+  }
+  EXPECT_TRUE(rejected) << "the first step must leave the box for this test";
+  // In the result file.
+  write_fit_result(path("out.h5"), pb, r, "test");
+  const h5::File f = h5::File::open(path("out.h5"));
+  const auto accepted = f.read_ints("/history/accepted");
+  const auto cost = f.read_doubles("/history/cost");
+  ASSERT_EQ(accepted.size(), r.history.size());
+  ASSERT_EQ(f.read_doubles("/history/candidate_cost").size(), r.history.size());
+  for (size_t i = 0; i < accepted.size(); ++i) {
+    EXPECT_EQ(accepted[i], r.history[i].accepted ? 1 : 0);
+    EXPECT_EQ(cost[i], r.history[i].cost);
+  }
 }
 
 }  // namespace
