@@ -904,8 +904,9 @@ class Progress : public ceres::IterationCallback {
     // cost and keeps the candidate's apart.
     const bool accepted = s.iteration == 0 || s.step_is_successful;
     if (accepted) accepted_cost_ = s.cost;
-    // Iteration 0 of a resumed solve repeats the checkpoint's last point.
-    if (!(offset_ > 0 && s.iteration == 0)) {
+    // Iteration 0 of a resumed solve repeats the checkpoint's last point
+    // (also when that was iteration 0 itself: offset 0).
+    if (!(run_.resume && s.iteration == 0)) {
       FitIteration h;
       h.iteration = offset_ + s.iteration;
       h.cost = accepted_cost_;

@@ -277,5 +277,25 @@ TEST_F(FitRun, HistoryPairsEachPointWithItsOwnCost) {
   }
 }
 
+// Resuming from a checkpoint written at iteration 0 (max_iterations = 0)
+// continues the history from it: iterations 0, 1, each once. Before, the
+// resumed solve's iteration 0 (the checkpoint's point again) was recorded
+// as a second iteration 0, since only an offset > 0 marked a resume.
+TEST_F(FitRun, ResumeFromIterationZeroDoesNotRepeatIt) {
+  const FitProblem pb = load_small();
+  FitRunOptions first;
+  first.checkpoint = path("fit.checkpoint");
+  first.max_iterations = 0;
+  const FitResult a = run_fit(pb, first);
+  ASSERT_EQ(a.history.size(), 1u);
+  FitRunOptions resume = first;
+  resume.resume = true;
+  resume.max_iterations = 1;
+  const FitResult b = run_fit(pb, resume);
+  ASSERT_EQ(b.history.size(), 2u);
+  for (size_t i = 0; i < b.history.size(); ++i) EXPECT_EQ(b.history[i].iteration, static_cast<int>(i));
+  EXPECT_EQ(b.history[0].cost, a.history[0].cost);
+}
+
 }  // namespace
 }  // namespace knitcal
