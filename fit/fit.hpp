@@ -116,7 +116,10 @@ struct FitOptions {
   // give (energy-linear parameters on targets that admit them) by those;
   // "fit" keeps the fit's central differences throughout.
   std::string covariance_jacobian = "auto";
-  double fd_step = 1e-2;       // central-difference step: in ln(k) for log parameters, absolute for linear
+  // Central-difference step: in ln(k) for log parameters; for a linear
+  // parameter θ the step is 0.1 · fd_step · max(1, |θ|) (absolute below
+  // |θ| = 1, relative above).
+  double fd_step = 1e-2;
   int threads = 2;             // concurrent protocol runs
 };
 
