@@ -1092,7 +1092,9 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
                   res.edm, pb.options.edm_tolerance, pb.options.edm_tolerance);
     res.message = line;
   }
-  if (so.max_num_iterations == 0) res.message = "no iterations left (max_iterations reached before resuming)";
+  if (so.max_num_iterations == 0)
+    res.message = run.resume ? "no iterations left (max_iterations reached before resuming)"
+                             : "no iterations (max_iterations = 0): the start point evaluated only";
   if (failed_point) {
     res.converged = false;
     res.message = std::string("the simulation failed at ") +

@@ -291,6 +291,9 @@ TEST_F(FitRun, ResumeFromIterationZeroDoesNotRepeatIt) {
   FitRunOptions resume = first;
   resume.resume = true;
   resume.max_iterations = 1;
+  // A fresh fit with no iterations says so, not that it resumed.
+  EXPECT_EQ(a.message.find("resuming"), std::string::npos) << a.message;
+  EXPECT_NE(a.message.find("max_iterations = 0"), std::string::npos) << a.message;
   const FitResult b = run_fit(pb, resume);
   ASSERT_EQ(b.history.size(), 2u);
   for (size_t i = 0; i < b.history.size(); ++i) EXPECT_EQ(b.history[i].iteration, static_cast<int>(i));
