@@ -78,13 +78,26 @@ std::string resolve(const std::string& path, const std::string& dir, const std::
                         " and the current folder)");
 }
 
+// The problem an inner ConfigError states, without its "<source>: key
+// '<key>': " head and " (got <value>)" tail: re-raised against the fit file
+// (which gives its own key and value) the message says each once.
+std::string problem_of(const ConfigError& e) {
+  std::string s = e.what();
+  const std::string head = e.source() + ": key '" + e.key() + "': ";
+  if (s.compare(0, head.size(), head) == 0) s.erase(0, head.size());
+  const std::string tail = " (got " + e.value() + ")";
+  if (!e.value().empty() && s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0)
+    s.erase(s.size() - tail.size());
+  return s;
+}
+
 // Applies one protocol key, reporting errors against the fit file.
 void set_option(ProtocolOptions& o, const std::string& k, const std::string& v, const std::string& source,
                 const std::string& key, std::set<std::string>& given) {
   try {
     set_protocol_option(o, k + "=" + v);
   } catch (const ConfigError& e) {
-    throw ConfigError(source, key, k + "=" + v, e.what());
+    throw ConfigError(source, key, k + "=" + v, problem_of(e));
   }
   given.insert(k);
 }
@@ -368,8 +381,12 @@ Curve read_target_curve(const std::string& path, CurveData data, const std::stri
   try {
     return read_curve_csv(path, o);
   } catch (const ConfigError& e) {
-    // The CSV reader names the file, row, column and value; the fit file key goes in front.
-    throw ConfigError(source, key, path, e.what());
+    // The CSV reader names the file, row or column and value: the fit file
+    // and its key go in front, the CSV's place and value in the one "got".
+    std::string where = path;
+    if (e.key() != "file") where += ", " + e.key();
+    if (!e.value().empty() && e.value() != path) where += ": " + e.value();
+    throw ConfigError(source, key, where, problem_of(e));
   }
 }
 

@@ -113,6 +113,37 @@ TEST_F(FitConfig, RealMeanColumnsAndCropping) {
 
 TEST_F(FitConfig, NaNInTarget) { expect_error(base(kb(), target("nan.csv")), "targets[0].curve", {"nan.csv", "nan"}); }
 
+// A CSV or protocol-key error re-raised against the fit file says its
+// value once: before, the inner error's "(got nan)" and the fit file's
+// "(got PATH)" both ended one message.
+TEST_F(FitConfig, NestedErrorsGiveTheirValueOnce) {
+  auto count = [](const std::string& s, const std::string& w) {
+    size_t n = 0;
+    for (size_t i = s.find(w); i != std::string::npos; i = s.find(w, i + 1)) ++n;
+    return n;
+  };
+  try {
+    load(base(kb(), target("nan.csv")));
+    FAIL() << "no error for nan.csv";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(count(what, "(got "), 1u) << what;
+    EXPECT_EQ(count(what, "nan.csv"), 1u) << what;
+    EXPECT_NE(what.find("fit.toml"), std::string::npos) << what;
+    EXPECT_EQ(e.key(), "targets[0].curve") << what;
+    EXPECT_NE(e.value().find("nan.csv"), std::string::npos) << what;
+    EXPECT_NE(e.value().find("column force_N_per_m: nan"), std::string::npos) << what;
+  }
+  try {
+    load(base(kb(), target("good.csv", "set = [\"load_stepz=3\"]\n")));
+    FAIL() << "no error for load_stepz=3";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(count(what, "(got "), 1u) << what;
+    EXPECT_EQ(e.value(), "load_stepz=3") << what;
+  }
+}
+
 TEST_F(FitConfig, NonMonotoneTarget) {
   expect_error(base(kb(), target("nonmono.csv")), "targets[0].curve", {"nonmono.csv", "0.2"});
 }
