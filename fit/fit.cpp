@@ -247,6 +247,19 @@ std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<Job>& job
 }
 
 // Residuals and Jacobians of the whole problem, cached by parameter vector:
+// "k_b=1.5e-08, k_w=0.01": a point in natural units, `digits` significant
+// digits, for messages and progress lines.
+std::string describe_point(const FitProblem& pb, const std::vector<double>& theta, int digits) {
+  std::string s;
+  for (size_t j = 0; j < theta.size(); ++j) {
+    char v[64];
+    std::snprintf(v, sizeof v, "%s%s=%.*g", j ? ", " : "", pb.parameters[j].name.c_str(), digits,
+                  to_natural(pb.parameters[j], theta[j]));
+    s += v;
+  }
+  return s;
+}
+
 // Ceres asks every one-sample residual block in turn at the same point.
 class Evaluator {
  public:
@@ -632,17 +645,7 @@ class Evaluator {
     return nullptr;
   }
 
-  // "k_b=1.5e-08, k_w=0.01": a point in natural units, for messages.
-  std::string describe(const std::vector<double>& theta) const {
-    std::string s;
-    for (size_t j = 0; j < theta.size(); ++j) {
-      char v[64];
-      std::snprintf(v, sizeof v, "%s%s=%.6g", j ? ", " : "", pb_.parameters[j].name.c_str(),
-                    to_natural(pb_.parameters[j], theta[j]));
-      s += v;
-    }
-    return s;
-  }
+  std::string describe(const std::vector<double>& theta) const { return describe_point(pb_, theta, 6); }
 
   const FitProblem& pb_;
   std::function<void(const std::string&)> log_;
@@ -933,13 +936,7 @@ class Progress : public ceres::IterationCallback {
     if (run_.log) {
       const int done = offset_ + s.iteration;
       char line[512];
-      std::string values;
-      for (size_t j = 0; j < theta_.size(); ++j) {
-        char v[64];
-        std::snprintf(v, sizeof v, "%s%s=%.4g", j ? ", " : "", pb_.parameters[j].name.c_str(),
-                      to_natural(pb_.parameters[j], theta_[j]));
-        values += v;
-      }
+      const std::string values = describe_point(pb_, theta_, 4);
       const double per = done > 0 ? (wall - state_.cp.history.front().wall_s) / std::max(1, done) : 0;
       std::string rejected;
       if (!accepted) {
