@@ -84,6 +84,9 @@ struct Key {
   std::string name;
   std::function<void(ProtocolOptions&, const std::string&, const std::string&)> set;  // (opts, text, source)
   std::function<std::string(const ProtocolOptions&)> get;                              // TOML value text
+  // The TOML type a protocol file must give (--set text is parsed leniently):
+  // 'n' a number, 'i' an integer, 'b' a boolean, 's' a string, 0 any.
+  char type = 0;
 };
 
 #define KNITCAL_DOUBLE(key, field)                                                                  \
@@ -91,19 +94,19 @@ struct Key {
       [](ProtocolOptions& o, const std::string& t, const std::string& src) {                        \
         o.field = parse_number(t, src, key);                                                        \
       },                                                                                            \
-      [](const ProtocolOptions& o) { return format_double(o.field); }}
+      [](const ProtocolOptions& o) { return format_double(o.field); }, 'n'}
 #define KNITCAL_INT(key, field)                                                                     \
   Key{key,                                                                                          \
       [](ProtocolOptions& o, const std::string& t, const std::string& src) {                        \
         o.field = parse_int(t, src, key);                                                           \
       },                                                                                            \
-      [](const ProtocolOptions& o) { return std::to_string(o.field); }}
+      [](const ProtocolOptions& o) { return std::to_string(o.field); }, 'i'}
 #define KNITCAL_BOOL(key, field)                                                                    \
   Key{key,                                                                                          \
       [](ProtocolOptions& o, const std::string& t, const std::string& src) {                        \
         o.field = parse_bool(t, src, key);                                                          \
       },                                                                                            \
-      [](const ProtocolOptions& o) { return std::string(o.field ? "true" : "false"); }}
+      [](const ProtocolOptions& o) { return std::string(o.field ? "true" : "false"); }, 'b'}
 
 const std::vector<Key>& keys() {
   static const std::vector<Key> table = {
@@ -111,12 +114,12 @@ const std::vector<Key>& keys() {
           [](ProtocolOptions& o, const std::string& t, const std::string& src) {
             o.kind = parse_protocol(unquote(t), src, "protocol");
           },
-          [](const ProtocolOptions& o) { return toml_util::toml_string(to_string(o.kind)); }},
+          [](const ProtocolOptions& o) { return toml_util::toml_string(to_string(o.kind)); }, 's'},
       Key{"direction",
           [](ProtocolOptions& o, const std::string& t, const std::string& src) {
             o.direction = parse_direction(unquote(t), src, "direction");
           },
-          [](const ProtocolOptions& o) { return toml_util::toml_string(to_string(o.direction)); }},
+          [](const ProtocolOptions& o) { return toml_util::toml_string(to_string(o.direction)); }, 's'},
       KNITCAL_DOUBLE("max_force_N_per_m", max_force_N_per_m),
       KNITCAL_DOUBLE("max_strain", max_strain),
       KNITCAL_BOOL("unload", unload),
@@ -209,6 +212,15 @@ void read_table(ProtocolOptions& o, const toml::table& table, const std::string&
       read_table(o, *sub, key + ".", source);
       continue;
     }
+    for (const Key& k : keys())
+      if (k.name == key) {
+        const char* expected = k.type == 'n' && !node.is_number()    ? "expected a number"
+                               : k.type == 'i' && !node.is_integer() ? "expected an integer"
+                               : k.type == 'b' && !node.is_boolean() ? "expected true or false"
+                               : k.type == 's' && !node.is_string()  ? "expected a string"
+                                                                     : nullptr;
+        if (expected) throw ConfigError(source, key, toml_util::render(node), expected);
+      }
     set_key(o, key, toml_util::render(node), source);
   }
 }

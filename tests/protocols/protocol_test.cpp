@@ -597,6 +597,22 @@ TEST(ProtocolErrors, TomlFileErrorsNameFileAndKey) {
   EXPECT_DOUBLE_EQ(o.kes.hg_at_deg, 1.0);
   // The written options read back to the same text.
   EXPECT_EQ(protocol_options_toml(parse_protocol_toml(protocol_options_toml(o), "r")), protocol_options_toml(o));
+  // A file gives each key its TOML type (--set text stays lenient): an
+  // integer is a number, but not a boolean, and 2.0 is not a count.
+  for (const char* bad : {"unload = 1", "load_steps = 2.0", "max_strain = \"0.3\"", "direction = 1"}) {
+    try {
+      parse_protocol_toml(std::string("[protocol]\n") + bad + "\n", "t.toml");
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const ConfigError& e) {
+      const std::string key = std::string(bad).substr(0, std::string(bad).find(' '));
+      EXPECT_NE(std::string(e.what()).find("t.toml"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_DOUBLE_EQ(parse_protocol_toml("[protocol]\nmax_force_N_per_m = 49\n", "t.toml").max_force_N_per_m, 49);
+  ProtocolOptions lenient;
+  set_protocol_option(lenient, "unload=0");
+  EXPECT_FALSE(lenient.unload);
 }
 
 // The tensile F_m is the KES F_m unless kes.max_force_N_per_m is given on
