@@ -100,7 +100,7 @@ void register_run(CLI::App& app) {
       std::signal(SIGTERM, SIG_DFL);
       std::string command = "run " + run->protocol;
       if (!run->output.empty()) write_protocol_result(run->output, r, command);
-      if (!run->csv.empty() && !r.curve.empty()) write_curve_csv(run->csv, r.curve);
+      if (!run->csv.empty() && !r.curve.empty()) write_curve_csv(run->csv, r.curve, r.extra_columns);
       if (!run->loop_shape_out.empty() && r.relax) {
         const std::string tmp = run->loop_shape_out + ".tmp";
         {

@@ -127,6 +127,8 @@ const std::vector<Key>& keys() {
       KNITCAL_INT("preconditioning_cycles", preconditioning_cycles),
       KNITCAL_DOUBLE("shear_angle_deg", shear_angle_deg),
       KNITCAL_DOUBLE("pretension_N_per_m", pretension_N_per_m),
+      KNITCAL_BOOL("constant_pretension", constant_pretension),
+      KNITCAL_DOUBLE("pretension_tolerance", pretension_tolerance),
       KNITCAL_DOUBLE("max_curvature_per_m", max_curvature_per_m),
       KNITCAL_DOUBLE("bend_gauge_m", bend_gauge_m),
       KNITCAL_DOUBLE("release_strain", release_strain),
@@ -243,6 +245,9 @@ std::string ProtocolOptions::validate() const {
     return "shear_angle_deg: must be in (0, 45) degrees (got " + format_double(shear_angle_deg) + ")";
   if (!(pretension_N_per_m >= 0))
     return "pretension_N_per_m: must be ≥ 0 (got " + format_double(pretension_N_per_m) + ")";
+  if (!(pretension_tolerance > 0 && pretension_tolerance < 1))
+    return "pretension_tolerance: must be in (0, 1), a fraction of pretension_N_per_m (got " +
+           format_double(pretension_tolerance) + ")";
   if (!(max_curvature_per_m > 0 && max_curvature_per_m <= 2000))
     return "max_curvature_per_m: must be in (0, 2000] 1/m (got " + format_double(max_curvature_per_m) + ")";
   if (!(hold_s >= 0)) return "hold_s: must be ≥ 0 (got " + format_double(hold_s) + ")";

@@ -54,6 +54,8 @@ void write_protocol_result(const std::string& path, const ProtocolResult& r, con
     f.attr("/curve", "stop_reason", r.stop_reason);
     for (const auto& [name, values] : r.term_energy)
       if (values.size() == r.curve.size()) f.write("/curve/energy_" + name, values, {values.size()}, "J");
+    for (const auto& [name, values] : r.extra_columns)
+      if (values.size() == r.curve.size()) f.write("/curve/" + name, values, {values.size()}, column_units(name));
   }
   if (!r.kes.empty()) {
     f.create_group("/kes");
@@ -120,6 +122,9 @@ std::string protocol_json(const ProtocolResult& r) {
   o << ", \"effects\": " << json_string(r.effects.to_string()) << ", \"load_steps\": " << r.load_steps
     << ", \"newton_iterations\": " << r.newton_iterations << ", \"failed_solves\": " << r.failed_solves
     << ", \"wall_s\": " << json_number(r.wall_s) << ", \"samples\": " << r.curve.size();
+  if (r.options.kind == ProtocolKind::Shear && r.options.constant_pretension)
+    o << ", \"pretension_corrections\": " << r.pretension_corrections
+      << ", \"pretension_misses\": " << r.pretension_misses;
   o << ", \"kes\": " << (r.kes.empty() ? std::string("{}") : kes_json(r.kes));
   if (r.release)
     o << ", \"residual_strain_at_release\": " << json_number(r.release->residual_strain_at_release)

@@ -683,11 +683,26 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
   add_frame(r, rig, "end", d.p());
 }
 
+// Shear (KES-FB1): pre-tension W normal to the shear, then clamp B moves
+// sideways through 0 → +φ → 0 → −φ → 0. With constant_pretension (the lab's
+// dead weight) clamp B's normal position is a further unknown: after each
+// load step it is corrected by the secant on the normal reaction T until
+// |T − W| ≤ max(pretension_tolerance·W, 1e-3 N/m) (at most
+// kMaxTensionCorrections solves; a step still outside is counted in
+// `pretension_misses`), and the next step starts from the normal position
+// extrapolated along the path. Quasi-statically each correction re-solves
+// from the step's solution with the anchors as they were before the step,
+// so friction still projects once per load step; in a dynamic run (rate)
+// the correction is fed to the next step instead (a servo one step behind).
+// Without constant_pretension the separation reached at pre-tension is held
+// and T drifts (the specimen lengthens by 1/cos φ − 1).
+constexpr int kMaxTensionCorrections = 8;
+
 void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
-  // Pre-tension normal to the shear, then hold the separation.
-  if (rig.options.pretension_N_per_m > 0) {
+  const double W = rig.options.pretension_N_per_m;
+  if (W > 0) {
     Driver pre(rig, stretch_path(rig), 0.0);
-    if (!load_to_force(rig, pre, rig.options.pretension_N_per_m, rig.options.max_strain, r, {}, false)) {
+    if (!load_to_force(rig, pre, W, rig.options.max_strain, r, {}, false)) {
       r.stop_reason = "pre-tension: " + r.stop_reason;
       return;
     }
@@ -695,50 +710,141 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const Eigen::VectorXd base = rig.sim->config;
   const double sep = rig.mean_axis(rig.clamp_b, base, rig.axis) - rig.mean_axis(rig.clamp_a, base, rig.axis);
   const double a0 = rig.mean_axis(rig.clamp_a, base, rig.axis);
+  const double b0 = rig.mean_axis(rig.clamp_b, base, rig.axis);
   std::vector<double> w(rig.model.layout.num_nodes());
   for (int n = 0; n < rig.model.layout.num_nodes(); ++n)
     w[n] = std::clamp((base[x_index(n) + rig.axis] - a0) / sep, 0.0, 1.0);
   const double deg = M_PI / 180;
+  double normal = 0;  // clamp B's normal offset from its pre-tensioned place, m
   Path path;
-  path.place = [&rig, base, sep, deg](double p, Eigen::VectorXd& c) {
+  path.place = [&rig, &normal, base, sep, deg](double p, Eigen::VectorXd& c) {
     // Clamp A stays where it grips (the prediction below moves every node).
     for (int n : rig.clamp_a)
       for (int k = 0; k < 3; ++k) c[x_index(n) + k] = base[x_index(n) + k];
     for (int n : rig.clamp_b) {
       for (int k = 0; k < 3; ++k) c[x_index(n) + k] = base[x_index(n) + k];
       c[x_index(n) + rig.trans] += sep * std::tan(p * deg);
+      c[x_index(n) + rig.axis] += normal;
     }
   };
-  path.predict = [&rig, w, sep, deg](double p0, double p1, Eigen::VectorXd& c) {
+  // Every node moves by its position between the clamps: sideways with the
+  // shear, and along the axis with clamp B's normal offset (read from where
+  // clamp B is in `c`).
+  path.predict = [&rig, &normal, w, sep, deg, b0](double p0, double p1, Eigen::VectorXd& c) {
     const double dx = sep * (std::tan(p1 * deg) - std::tan(p0 * deg));
-    for (int n = 0; n < rig.model.layout.num_nodes(); ++n) c[x_index(n) + rig.trans] += w[n] * dx;
+    const double dn = b0 + normal - rig.mean_axis(rig.clamp_b, c, rig.axis);
+    for (int n = 0; n < rig.model.layout.num_nodes(); ++n) {
+      c[x_index(n) + rig.trans] += w[n] * dx;
+      c[x_index(n) + rig.axis] += w[n] * dn;
+    }
   };
   Driver d(rig, path, 0.0);
+  const bool hold = rig.options.constant_pretension;
+  const bool dynamic = rig.options.rate.has_value();
+  const double tol = std::max(rig.options.pretension_tolerance * W, 1e-3);
+  // dT/d(normal), N/m per m: the exact tangent at the pre-tensioned state,
+  // then the secant of each correction.
+  double k = 0;
+  if (hold) {
+    try {
+      k = local_sensitivity(rig).stiffness;
+    } catch (const NumericalError&) {
+      k = 0;  // not a strict minimum: the first correction probes
+    }
+    if (!(k > 0) || !std::isfinite(k)) k = 0;
+  }
+  // Corrects clamp B's normal place at path parameter p until T ≈ W.
+  // `anchors` are the friction anchors before the load step. False (with
+  // d.failure) when a correction's solve fails even from the step's start.
+  auto hold_tension = [&](double p0, const Eigen::VectorXd& start, const std::vector<double>& anchors,
+                          double p) -> bool {
+    for (int c = 0;; ++c) {
+      const double t = rig.reaction(rig.axis);
+      if (std::abs(t - W) <= tol) return true;
+      if (c == kMaxTensionCorrections) {
+        ++r.pretension_misses;
+        return true;
+      }
+      double dn = k > 0 ? (W - t) / k : std::copysign(1e-3 * sep, W - t);
+      dn = std::clamp(dn, -0.02 * sep, 0.02 * sep);
+      normal += dn;
+      ++r.pretension_corrections;
+      rig.set_anchors(anchors);
+      path.predict(p, p, rig.sim->config);
+      path.place(p, rig.sim->config);
+      const StepStats st = rig.sim->solve_static();
+      ++rig.solves;
+      rig.newton += st.newton_iterations;
+      if (!st.converged || !rig.sim->config.allFinite()) {
+        // From the step's start instead, with the load step's halvings.
+        ++rig.failed;
+        rig.sim->config = start;
+        rig.set_anchors(anchors);
+        d.reset(p0);
+        if (!d.advance_to(p)) return false;
+      }
+      const double ks = (rig.reaction(rig.axis) - t) / dn;
+      if (ks > 0 && std::isfinite(ks)) k = ks;
+    }
+  };
   r.curve.x_name = "shear_angle_deg";
   r.curve.y_name = "force_N_per_m";
+  std::vector<double> normal_force, normal_strain;
+  auto record = [&](double p, Branch b) {
+    sample(r, rig, p, rig.reaction(rig.trans), b);
+    normal_force.push_back(rig.reaction(rig.axis));
+    normal_strain.push_back(normal / sep);
+  };
+  // The pre-tension stops within 2 % past W: correct it to W first.
+  if (hold && !dynamic && !hold_tension(0.0, base, rig.anchors(), 0.0)) {
+    r.complete = false;
+    r.stop_reason = "pre-tension: holding " + std::to_string(W) + " N/m failed: " + d.failure;
+    return;
+  }
   add_frame(r, rig, "start", 0.0);
-  sample(r, rig, 0.0, rig.reaction(rig.trans), Branch::Load);
+  record(0.0, Branch::Load);
   const double phi = rig.options.shear_angle_deg;
   const int n = rig.options.load_steps;
   const double legs[4][2] = {{0, phi}, {phi, 0}, {0, -phi}, {-phi, 0}};
   // unload = false: the first loading leg only (what a fit of it needs).
   const int n_legs = rig.options.unload ? 4 : 1;
+  double p_last = 0, normal_last = 0;  // the sample before, for the extrapolation
+  auto finish = [&] {
+    r.extra_columns.emplace_back("normal_force_N_per_m", normal_force);
+    r.extra_columns.emplace_back("normal_strain", normal_strain);
+  };
   for (int leg = 0; leg < n_legs; ++leg) {
     const Branch b = (leg % 2 == 0) ? Branch::Load : Branch::Unload;
     for (int i = 1; i <= n; ++i) {
       const double p = legs[leg][0] + (legs[leg][1] - legs[leg][0]) * i / n;
-      if (!d.advance_to(p)) {
+      const double p0 = d.p();
+      if (hold) {
+        // Start from the normal place extrapolated along the path; in a
+        // dynamic run, also correct the last step's tension error.
+        const double here = normal;
+        if (p0 != p_last) normal += (normal - normal_last) / (p0 - p_last) * (p - p0);
+        if (dynamic && k > 0) normal += (W - rig.reaction(rig.axis)) / k;
+        p_last = p0;
+        normal_last = here;
+      }
+      const Eigen::VectorXd start = rig.sim->config;
+      const std::vector<double> anchors = rig.anchors();
+      bool ok = d.advance_to(p);
+      if (ok && hold && !dynamic) ok = hold_tension(p0, start, anchors, p);
+      if (!ok) {
         r.complete = false;
         r.stop_reason = "shear stopped at " + std::to_string(d.p()) + " deg: " + d.failure;
+        finish();
         return;
       }
       ++r.load_steps;
-      sample(r, rig, p, rig.reaction(rig.trans), b);
+      record(p, b);
       progress((leg + double(i) / n) / n_legs, "shear");
     }
     if (leg == 0) add_frame(r, rig, "extreme", phi);
   }
   if (n_legs == 4) add_frame(r, rig, "end", 0.0);
+  finish();
 }
 
 // Bending: the free part between the clamps on an arc of constant

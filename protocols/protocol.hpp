@@ -58,6 +58,11 @@ struct ProtocolOptions {
   // Shear.
   double shear_angle_deg = 8.0;               // shear_angle_deg
   double pretension_N_per_m = 9.8;            // pretension_N_per_m (W, normal to the shear)
+  // constant_pretension: keep the normal tension at W through the cycle (the
+  // KES-FB1 dead weight; clamp B's normal place is solved for at every load
+  // step); false holds the separation reached at pre-tension.
+  bool constant_pretension = true;
+  double pretension_tolerance = 0.01;         // pretension_tolerance: |T − W| ≤ this · W (≥ 1e-3 N/m)
   // Bending.
   double max_curvature_per_m = 250.0;         // max_curvature_per_m (2.5 cm⁻¹)
   double bend_gauge_m = 0.01;                 // bend_gauge_m: free length between the bending clamps
@@ -185,6 +190,14 @@ struct ProtocolResult {
   // fixed x (the implicit-function derivative of each equilibrium, the
   // zero-force mount's gauge included).
   std::vector<std::pair<std::string, std::vector<double>>> sensitivity;
+  // Further per-sample columns, unit-named (shear: normal_force_N_per_m,
+  // the normal reaction T, and normal_strain, clamp B's normal motion since
+  // pre-tension over the separation); written to /curve and the CSV.
+  std::vector<std::pair<std::string, std::vector<double>>> extra_columns;
+  // Shear with constant_pretension: correction solves taken, and load steps
+  // left outside the tolerance after kMaxTensionCorrections of them.
+  int pretension_corrections = 0;
+  int pretension_misses = 0;
 };
 
 // Progress callback: fraction of the path done (0–1) and a short message.

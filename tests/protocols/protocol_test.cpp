@@ -123,11 +123,15 @@ TEST(Tensile, PreconditionedCycleStartsWhereTheFirstEndedAndCloses) {
   EXPECT_NEAR(pre.load_steps - recorded_steps, plain.load_steps, 0.1 * plain.load_steps);
 }
 
-// Shear of garter is odd-symmetric: F(−φ) ≈ −F(φ) (measured within 6 % of
+const std::vector<std::string> kShear = {"protocol=shear", "load_steps=8", "shear_angle_deg=8"};
+const ProtocolResult& shear_frictionless() {
+  return cached("shear-off", [] { return run("garter", 6, 6, kShear, "-friction"); });
+}
+
+// Shear of garter is odd-symmetric: F(−φ) ≈ −F(φ) (measured within 3 % of
 // the peak without friction).
 TEST(Shear, GarterIsOddSymmetric) {
-  const ProtocolResult r =
-      run("garter", 6, 6, {"protocol=shear", "load_steps=8", "shear_angle_deg=8"}, "-friction");
+  const ProtocolResult& r = shear_frictionless();
   ASSERT_TRUE(r.complete) << r.stop_reason;
   auto at = [&](double phi) {
     for (size_t i = 0; i < r.curve.size(); ++i)
@@ -145,6 +149,57 @@ TEST(Shear, GarterIsOddSymmetric) {
   EXPECT_GT(at(8), 0);
   EXPECT_GT(kes(r, "G"), 0);
   std::printf("  G %.4f N/m/deg, 2HG %.4f, 2HG5 %.4f N/m\n", kes(r, "G"), kes(r, "2HG"), kes(r, "2HG5"));
+}
+
+const std::vector<double>& column(const ProtocolResult& r, const std::string& name) {
+  for (const auto& [n, values] : r.extra_columns)
+    if (n == name) return values;
+  static const std::vector<double> none;
+  return none;
+}
+
+// KES-FB1 shears under a constant pre-tension W (a dead weight): the normal
+// reaction stays at W through the whole cycle, and clamp B comes in as the
+// clamps' offset grows, the specimen keeping its length along the diagonal
+// (1 − cos 8° = 0.97 % of the separation). Holding the separation instead
+// lengthens the specimen by 1/cos φ − 1 and the tension rises several-fold
+// (measured 51.7 N/m at 8° from W = 9.8), its sideways component then
+// most of the "shear force".
+TEST(Shear, DeadWeightHoldsThePretension) {
+  const ProtocolResult& r = shear_frictionless();
+  ASSERT_TRUE(r.complete) << r.stop_reason;
+  std::vector<std::string> sets = kShear;
+  sets.push_back("constant_pretension=false");
+  const ProtocolResult held = run("garter", 6, 6, sets, "-friction");
+  ASSERT_TRUE(held.complete) << held.stop_reason;
+  const double W = r.options.pretension_N_per_m, tol = r.options.pretension_tolerance * W;
+  const std::vector<double>& t = column(r, "normal_force_N_per_m");
+  const std::vector<double>& n = column(r, "normal_strain");
+  const std::vector<double>& t_held = column(held, "normal_force_N_per_m");
+  ASSERT_EQ(t.size(), r.curve.size());
+  ASSERT_EQ(n.size(), r.curve.size());
+  ASSERT_EQ(t_held.size(), held.curve.size());
+  EXPECT_EQ(r.pretension_misses, 0);
+  double worst = 0, peak_held = 0;
+  for (double v : t) worst = std::max(worst, std::abs(v - W));
+  for (double v : t_held) peak_held = std::max(peak_held, v);
+  EXPECT_LE(worst, tol * (1 + 1e-9));
+  const double contraction = 1 - std::cos(8 * M_PI / 180);
+  double n8 = NAN, f8 = NAN, f8_held = NAN;
+  for (size_t i = 0; i < r.curve.size(); ++i)
+    if (std::abs(r.curve.x[i] - 8) < 1e-9 && r.curve.branch[i] == Branch::Load) {
+      n8 = n[i];
+      f8 = r.curve.y[i];
+      f8_held = held.curve.y[i];
+    }
+  std::printf("  constant W: |T − W| ≤ %.3f N/m over the cycle (%d corrections), clamp B's normal strain at 8° %.5f "
+              "(1 − cos 8° = %.5f), F(8°) %.3f N/m, G %.4f; held separation: T up to %.2f N/m, F(8°) %.3f N/m, "
+              "G %.4f\n",
+              worst, r.pretension_corrections, n8, contraction, f8, kes(r, "G"), peak_held, f8_held, kes(held, "G"));
+  EXPECT_LT(n8, -0.5 * contraction);
+  EXPECT_GT(n8, -1.5 * contraction);
+  EXPECT_GT(peak_held, 2 * W) << "the held separation no longer raises the tension: the contrast is gone";
+  EXPECT_LT(f8, 0.5 * f8_held);
 }
 
 // unload = false runs shear and bending's first leg only (0 → +max, what a
