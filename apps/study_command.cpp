@@ -32,14 +32,16 @@ void add_study(CLI::App& study, const std::string& name, const std::string& help
   cmd->add_flag("--quick", f->quick, "a much smaller version (seconds; for tests)");
   cmd->add_flag("--json", f->json, "print one JSON object per table row on stdout");
   if (with_size) cmd->add_option("--size", f->size, "swatch courses = wales instead of the study's default");
+  CLI::Option* steps = nullptr;
   if (with_steps)
-    cmd->add_option("--step-factor", f->step_factor, "factor on every hard case's number of steps (default 2)");
+    steps = cmd->add_option("--step-factor", f->step_factor, "factor on every hard case's number of steps (default 2)");
   cmd->callback([=] {
     set_selected([=] {
       if (f->size != 0 && (f->size < 4 || static_cast<long long>(f->size) * f->size > SwatchSpec::kMaxLoops))
         throw ConfigError("--size", "size", std::to_string(f->size),
                           "must be at least 4 and size² at most " + std::to_string(SwatchSpec::kMaxLoops) + " loops");
-      if (!(std::isfinite(f->step_factor) && f->step_factor > 0))
+      // Checked only when given: 0 (not given) is the study's own default.
+      if (steps && steps->count() > 0 && !(std::isfinite(f->step_factor) && f->step_factor > 0))
         throw ConfigError("--step-factor", "step_factor", std::to_string(f->step_factor), "must be positive and finite");
       StudyOptions o;
       o.output_dir = f->output;

@@ -24,4 +24,6 @@ add_test(NAME apps.simulate_command
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/simulate_command_test.sh $<TARGET_FILE:knitcal>)
 add_test(NAME apps.run_command
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_command_test.sh $<TARGET_FILE:knitcal>)
-set_tests_properties(apps.swatch_command apps.simulate_command apps.run_command PROPERTIES LABELS apps)
+add_test(NAME apps.study_command
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/study_command_test.sh $<TARGET_FILE:knitcal>)
+set_tests_properties(apps.swatch_command apps.simulate_command apps.run_command apps.study_command PROPERTIES LABELS apps)
