@@ -693,7 +693,7 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
 // extrapolated along the path. Quasi-statically each correction re-solves
 // from the step's solution with the anchors as they were before the step,
 // so friction still projects once per load step; in a dynamic run (rate)
-// the correction is fed to the next step instead (a servo one step behind).
+// the load step is retaken from its start with the corrected place.
 // Without constant_pretension the separation reached at pre-tension is held
 // and T drifts (the specimen lengthens by 1/cos φ − 1).
 constexpr int kMaxTensionCorrections = 8;
@@ -701,7 +701,10 @@ constexpr int kMaxTensionCorrections = 8;
 void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const double W = rig.options.pretension_N_per_m;
   if (W > 0) {
-    Driver pre(rig, stretch_path(rig), 0.0);
+    // Hung on statically, as the lab's weight is, whatever rate the shear
+    // then runs at (at a rate in deg/s the stretch would run at that many
+    // strain/s, and its viscous forces would make the tension).
+    Driver pre(rig, stretch_path(rig), 0.0, /*static_only=*/true);
     if (!load_to_force(rig, pre, W, rig.options.max_strain, r, {}, false)) {
       r.stop_reason = "pre-tension: " + r.stop_reason;
       return;
@@ -753,11 +756,30 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
     }
     if (!(k > 0) || !std::isfinite(k)) k = 0;
   }
-  // Corrects clamp B's normal place at path parameter p until T ≈ W.
-  // `anchors` are the friction anchors before the load step. False (with
-  // d.failure) when a correction's solve fails even from the step's start.
-  auto hold_tension = [&](double p0, const Eigen::VectorXd& start, const std::vector<double>& anchors,
-                          double p) -> bool {
+  // The state a load step starts from, to take it again.
+  struct StepStart {
+    double p = 0;
+    Eigen::VectorXd config, velocity;
+    double time = 0;
+    std::vector<double> anchors;
+  };
+  auto step_start = [&rig, &d] { return StepStart{d.p(), rig.sim->config, rig.sim->velocity, rig.sim->time, rig.anchors()}; };
+  // Retakes the load step from `s` to p (with the step's halvings).
+  auto retake = [&rig, &d](const StepStart& s, double p) {
+    rig.sim->config = s.config;
+    rig.sim->velocity = s.velocity;
+    rig.sim->time = s.time;
+    rig.set_anchors(s.anchors);
+    d.reset(s.p);
+    return d.advance_to(p);
+  };
+  // Corrects clamp B's normal place at path parameter p until T ≈ W; the
+  // load step started from `s`. Quasi-statically each correction solves
+  // from the step's solution with the anchors as they were at `s`; a
+  // dynamic step is retaken from `s`. False (with d.failure) when a
+  // correction fails even retaken with halvings.
+  auto hold_tension = [&](const StepStart& s, double p) -> bool {
+    const bool again = dynamic && s.p != p;
     for (int c = 0;; ++c) {
       const double t = rig.reaction(rig.axis);
       if (std::abs(t - W) <= tol) return true;
@@ -769,19 +791,19 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
       dn = std::clamp(dn, -0.02 * sep, 0.02 * sep);
       normal += dn;
       ++r.pretension_corrections;
-      rig.set_anchors(anchors);
-      path.predict(p, p, rig.sim->config);
-      path.place(p, rig.sim->config);
-      const StepStats st = rig.sim->solve_static();
-      ++rig.solves;
-      rig.newton += st.newton_iterations;
-      if (!st.converged || !rig.sim->config.allFinite()) {
-        // From the step's start instead, with the load step's halvings.
-        ++rig.failed;
-        rig.sim->config = start;
-        rig.set_anchors(anchors);
-        d.reset(p0);
-        if (!d.advance_to(p)) return false;
+      if (again) {
+        if (!retake(s, p)) return false;
+      } else {
+        rig.set_anchors(s.anchors);
+        path.predict(p, p, rig.sim->config);
+        path.place(p, rig.sim->config);
+        const StepStats st = rig.sim->solve_static();
+        ++rig.solves;
+        rig.newton += st.newton_iterations;
+        if (!st.converged || !rig.sim->config.allFinite()) {
+          ++rig.failed;
+          if (!retake(s, p)) return false;
+        }
       }
       const double ks = (rig.reaction(rig.axis) - t) / dn;
       if (ks > 0 && std::isfinite(ks)) k = ks;
@@ -796,7 +818,7 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
     normal_strain.push_back(normal / sep);
   };
   // The pre-tension stops within 2 % past W: correct it to W first.
-  if (hold && !dynamic && !hold_tension(0.0, base, rig.anchors(), 0.0)) {
+  if (hold && !hold_tension(step_start(), 0.0)) {
     r.complete = false;
     r.stop_reason = "pre-tension: holding " + std::to_string(W) + " N/m failed: " + d.failure;
     return;
@@ -819,18 +841,15 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
       const double p = legs[leg][0] + (legs[leg][1] - legs[leg][0]) * i / n;
       const double p0 = d.p();
       if (hold) {
-        // Start from the normal place extrapolated along the path; in a
-        // dynamic run, also correct the last step's tension error.
+        // Start from the normal place extrapolated along the path.
         const double here = normal;
         if (p0 != p_last) normal += (normal - normal_last) / (p0 - p_last) * (p - p0);
-        if (dynamic && k > 0) normal += (W - rig.reaction(rig.axis)) / k;
         p_last = p0;
         normal_last = here;
       }
-      const Eigen::VectorXd start = rig.sim->config;
-      const std::vector<double> anchors = rig.anchors();
+      const StepStart start = step_start();
       bool ok = d.advance_to(p);
-      if (ok && hold && !dynamic) ok = hold_tension(p0, start, anchors, p);
+      if (ok && hold) ok = hold_tension(start, p);
       if (!ok) {
         r.complete = false;
         r.stop_reason = "shear stopped at " + std::to_string(d.p()) + " deg: " + d.failure;

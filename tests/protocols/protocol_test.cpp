@@ -200,6 +200,20 @@ TEST(Shear, DeadWeightHoldsThePretension) {
   EXPECT_GT(n8, -1.5 * contraction);
   EXPECT_GT(peak_held, 2 * W) << "the held separation no longer raises the tension: the contrast is gone";
   EXPECT_LT(f8, 0.5 * f8_held);
+
+  // A dynamic run (--rate) retakes a corrected step: T stays at W there too,
+  // from a pre-tension hung on statically.
+  const ProtocolResult dyn =
+      run("garter", 4, 4, {"protocol=shear", "load_steps=4", "unload=false", "rate=20"}, "-friction");
+  ASSERT_TRUE(dyn.complete) << dyn.stop_reason;
+  const std::vector<double>& t_dyn = column(dyn, "normal_force_N_per_m");
+  ASSERT_EQ(t_dyn.size(), dyn.curve.size());
+  double worst_dyn = 0;
+  for (double v : t_dyn) worst_dyn = std::max(worst_dyn, std::abs(v - W));
+  std::printf("  dynamic (4 × 4, 20 deg/s): |T − W| ≤ %.3f N/m, %d corrections, %d misses\n", worst_dyn,
+              dyn.pretension_corrections, dyn.pretension_misses);
+  EXPECT_EQ(dyn.pretension_misses, 0);
+  EXPECT_LE(worst_dyn, tol * (1 + 1e-9));
 }
 
 // unload = false runs shear and bending's first leg only (0 → +max, what a
