@@ -123,6 +123,9 @@ void register_run(CLI::App& app) {
                     o.kind == ProtocolKind::Relax ? "" : (" (" + to_string(o.direction) + ")").c_str(),
                     r.load_steps, r.newton_iterations, r.failed_solves, r.wall_s);
         std::printf("effects: %s\n", r.effects.to_string().c_str());
+        if (r.bend_gauge_effective_m)
+          std::printf("free length between the clamps %.3g mm (bend_gauge_m %.3g mm, rounded to whole loops)\n",
+                      1e3 * *r.bend_gauge_effective_m, 1e3 * o.bend_gauge_m);
         if (!r.kes.empty()) std::printf("%s", kes_table_text(r.kes).c_str());
         if (r.release)
           std::printf("residual strain at release %.4f, after recovery %.4f; mean sliding %.3g mm\n",

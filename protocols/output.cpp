@@ -48,6 +48,7 @@ void write_protocol_result(const std::string& path, const ProtocolResult& r, con
   f.attr("/", "load_steps", static_cast<std::int64_t>(r.load_steps));
   f.attr("/", "newton_iterations", static_cast<std::int64_t>(r.newton_iterations));
   f.attr("/", "wall_time", r.wall_s, "s");
+  if (r.bend_gauge_effective_m) f.attr("/", "bend_gauge_m_effective", *r.bend_gauge_effective_m, "m");
   if (!r.curve.empty()) {
     write_curve(f, "/curve", r.curve);
     f.attr("/curve", "complete", static_cast<std::int64_t>(r.complete ? 1 : 0));
@@ -125,6 +126,7 @@ std::string protocol_json(const ProtocolResult& r) {
   if (r.options.kind == ProtocolKind::Shear && r.options.constant_pretension)
     o << ", \"pretension_corrections\": " << r.pretension_corrections
       << ", \"pretension_misses\": " << r.pretension_misses;
+  if (r.bend_gauge_effective_m) o << ", \"bend_gauge_m_effective\": " << json_number(*r.bend_gauge_effective_m);
   o << ", \"kes\": " << (r.kes.empty() ? std::string("{}") : kes_json(r.kes));
   if (r.release)
     o << ", \"residual_strain_at_release\": " << json_number(r.release->residual_strain_at_release)

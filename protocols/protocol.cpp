@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <sstream>
 
@@ -366,13 +367,25 @@ double pitch_along(const SwatchSpec& spec, const ProtocolOptions& o) {
 // Rows (or columns) of loops each clamp grips: one, except for bending,
 // where the clamps grip everything outside a central gauge of gauge_m (KES-FB2
 // bends 1 cm), so that any swatch can be bent to the KES curvatures.
+// The depth is whole loops, so the free length is rounded to whole loops;
+// run_protocol refuses a gauge the swatch cannot give (bend_gauge_range).
+int max_clamp_depth(int along) { return std::max(1, (along - 1) / 2); }
 int clamp_depth(const SwatchSpec& spec, const ProtocolOptions& o) {
   if (o.kind != ProtocolKind::Bend) return 1;
   // The clamps' inner rows are (along − 2·depth + 1) pitches apart.
   const int along = loops_along(spec, o);
   const double rows = o.bend_gauge_m / pitch_along(spec, o);
   const int depth = static_cast<int>(std::lround((along + 1 - rows) / 2));
-  return std::clamp(depth, 1, std::max(1, (along - 1) / 2));
+  return std::clamp(depth, 1, max_clamp_depth(along));
+}
+
+// The free lengths between the bending clamps' inner rows that this swatch
+// allows: the deepest clamps leave (along − 2·max_depth + 1) pitches free,
+// clamps one row deep (along − 1).
+std::pair<double, double> bend_gauge_range(const SwatchSpec& spec, const ProtocolOptions& o) {
+  const int along = loops_along(spec, o);
+  const double pitch = pitch_along(spec, o);
+  return {(along - 2 * max_clamp_depth(along) + 1) * pitch, (along - 1) * pitch};
 }
 
 std::unique_ptr<Rig> make_rig(const SwatchSpec& spec, const Material& material, const Effects& effects,
@@ -898,6 +911,7 @@ void run_bend(Rig& rig, ProtocolResult& r, const Progress& progress) {
   };
   const double e_a = inner_edge(rig.clamp_a, false), e_b = inner_edge(rig.clamp_b, true);
   const double gauge = e_b - e_a;
+  r.bend_gauge_effective_m = gauge;
   // Point of the arc at arc length s from the mid-point, and d/dκ.
   auto arc = [](double s, double k, double& p, double& q, double& dp, double& dq) {
     const double a = k * s;
@@ -1213,6 +1227,25 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
                       "the swatch needs at least 3 loops along the pull (clamp, free, clamp); it has " +
                           std::to_string(along));
   if (options.kind == ProtocolKind::Bend) {
+    // The clamps grip whole rows of loops, so the free length is the
+    // requested gauge rounded to the swatch's loops (within one pitch; the
+    // one used is recorded, ProtocolResult::bend_gauge_effective_m). A gauge
+    // more than a pitch outside what the swatch allows is not rounded but
+    // refused: the curve would belong to another specimen.
+    const auto [lo, hi] = bend_gauge_range(spec_in, options);
+    const double pitch = pitch_along(spec_in, options);
+    if (options.bend_gauge_m < lo - pitch || options.bend_gauge_m > hi + pitch) {
+      char range[400];
+      std::snprintf(range, sizeof range,
+                    "must be within one loop of the free lengths this %d × %d swatch allows between the "
+                    "bending clamps, %.3g to %.3g mm (%d loops of %.3g mm along the %s; the clamps grip whole "
+                    "loops)",
+                    spec_in.courses, spec_in.wales, lo * 1e3, hi * 1e3, along, pitch * 1e3,
+                    to_string(options.direction).c_str());
+      char value[32];
+      std::snprintf(value, sizeof value, "%.6g", options.bend_gauge_m);
+      throw ConfigError("protocol", "bend_gauge_m", value, range);
+    }
     // The arc between the clamps' centroids must turn by less than π.
     const int depth = clamp_depth(spec_in, options);
     const double l = (along - 2 * depth + 1) * pitch_along(spec_in, options);

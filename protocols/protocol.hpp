@@ -183,6 +183,9 @@ struct ProtocolResult {
   double wall_s = 0;
   std::optional<ReleaseFigures> release;
   std::optional<RelaxFigures> relax;
+  // Bending: the free length between the clamps' inner rows actually bent
+  // (m): bend_gauge_m rounded to the swatch's whole loops.
+  std::optional<double> bend_gauge_effective_m;
   std::vector<ProtocolFrame> frames;
   // Three regimes of a tensile loading curve (filled when options.regimes).
   std::optional<Regimes> regimes;

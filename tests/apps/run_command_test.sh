@@ -51,5 +51,13 @@ check "a loop-shape output that is a folder is refused before the run" "[ $rc -e
 check "negative exact_below" "[ $rc -eq 2 ] && grep -q exact_below '$tmp/err'"
 "$KNITCAL" run shear --courses 3 --wales 3 --set kes.g_to_deg=0.1 2>"$tmp/err"; rc=$?
 check "a bad KES range names its kes. key" "[ $rc -eq 2 ] && grep -q 'kes.g_to_deg' '$tmp/err'"
+"$KNITCAL" run bend --courses 5 --wales 5 --set bend_gauge_m=0.05 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "a bending gauge the swatch cannot give is refused with the allowed range" "[ $rc -eq 2 ] && grep -q \"bend_gauge_m'\" '$tmp/err' && grep -q '(got 0.05)' '$tmp/err' && grep -q '6 to 12 mm' '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run bend --courses 4 --wales 4 --effects=-friction --set load_steps=2 --set max_curvature_per_m=100 \
+  --set unload=false -o "$tmp/b.h5" --json >"$tmp/b.json" 2>"$tmp/err"; rc=$?
+check "bending records the free length it used (1 cm asked, 3 loops of 3 mm given)" "[ $rc -eq 0 ] && grep -q '\"bend_gauge_m_effective\": 0.00' '$tmp/b.json'"
+if command -v h5dump >/dev/null; then
+  check "bending's free length is a root attribute" "h5dump -a /bend_gauge_m_effective '$tmp/b.h5' | grep -q 0.00"
+fi
 
 exit $fail

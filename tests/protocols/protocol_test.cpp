@@ -257,6 +257,11 @@ TEST(Shear, WithoutUnloadRunsTheFirstLegOnly) {
 TEST(Bend, GarterIsOddSymmetric) {
   const ProtocolResult r = run("garter", 5, 5, {"protocol=bend", "load_steps=6"});
   ASSERT_TRUE(r.complete) << r.stop_reason;
+  // The 1 cm gauge on 5 loops of 3 mm: clamps one row deep, 4 loops (12 mm)
+  // free, which the result records (the mounted swatch's own length).
+  ASSERT_TRUE(r.bend_gauge_effective_m.has_value());
+  std::printf("  free length between the clamps %.3f mm\n", 1e3 * *r.bend_gauge_effective_m);
+  EXPECT_NEAR(*r.bend_gauge_effective_m, 12e-3, 1.5e-3);
   double plus = NAN, minus = NAN;
   for (size_t i = 0; i < r.curve.size(); ++i) {
     if (r.curve.branch[i] != Branch::Load) continue;
@@ -648,6 +653,38 @@ TEST(ProtocolErrors, CurvatureOutOfRangeForTheSwatch) {
     FAIL() << "expected an error";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("max_curvature_per_m"), std::string::npos) << e.what();
+  }
+}
+
+// The clamps grip whole loops, so a 5 × 5 swatch of 3 mm loops bends 6 or
+// 12 mm free; a gauge more than a loop outside that is refused before any
+// run, naming the key, its value and the range (it was silently clamped).
+TEST(ProtocolErrors, BendGaugeTheSwatchCannotGive) {
+  for (const char* gauge : {"bend_gauge_m=0.05", "bend_gauge_m=0.0029"}) {
+    ProtocolOptions o;
+    set_protocol_option(o, "protocol=bend");
+    set_protocol_option(o, gauge);
+    try {
+      run_protocol(preset_swatch("sweater", "garter", 5, 5), sweater(), protocol_effects(o), o);
+      FAIL() << "expected an error for " << gauge;
+    } catch (const ConfigError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(e.key(), "bend_gauge_m") << what;
+      EXPECT_EQ(e.value(), std::string(gauge).substr(13)) << what;
+      EXPECT_NE(what.find("6 to 12 mm"), std::string::npos) << what;
+      EXPECT_NE(what.find("5 loops of 3 mm along the wale"), std::string::npos) << what;
+    }
+  }
+  // Along the courses it is the wales that count.
+  ProtocolOptions o;
+  set_protocol_option(o, "protocol=bend");
+  set_protocol_option(o, "direction=course");
+  set_protocol_option(o, "bend_gauge_m=0.03");
+  try {
+    run_protocol(preset_swatch("sweater", "garter", 12, 4), sweater(), protocol_effects(o), o);
+    FAIL() << "expected an error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("9 to 9 mm"), std::string::npos) << e.what();
   }
 }
 
