@@ -245,6 +245,23 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
   const auto headroom = r.number("force_headroom");
   if (headroom && !(*headroom > 1)) r.fail("force_headroom", format_double(*headroom), "must exceed 1");
   if (o.kind == ProtocolKind::Tensile && t.data == CurveData::Force) {
+    // A tensile run covers strains from 0 to max_strain only: a sample
+    // outside would be fitted against an extrapolation of the simulated
+    // curve. Below zero, a lab pull's own zero is allowed for: it is set by
+    // hand where the force rises from the noise, and the pulls in
+    // ../shared/data/real start between −1.2 % and 0 strain.
+    constexpr double kZeroStrainSlack = 0.015;
+    const std::string target_name = "target \"" + t.name + "\": ";
+    for (double x : t.x) {
+      if (x < -kZeroStrainSlack)
+        r.fail("curve", t.curve_path + ", strain " + format_double(x),
+               target_name + "a tensile curve's strain must be ≥ 0 (within −" + format_double(kZeroStrainSlack) +
+                   " of it, a lab pull's zero); crop it with x_min");
+      if (given.count("max_strain") && x > o.max_strain * (1 + 1e-9))
+        r.fail("curve", t.curve_path + ", strain " + format_double(x),
+               target_name + "the curve goes beyond the protocol's max_strain = " + format_double(o.max_strain) +
+                   ", where the run stops; crop it with x_max or raise max_strain");
+    }
     // The run stops at max_strain = the target's largest strain. max_force
     // is "infinite" by default: then the load steps are a fixed strain grid
     // (no force-aimed steps, no overshoot retakes) and the residuals are

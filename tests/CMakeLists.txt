@@ -26,4 +26,7 @@ add_test(NAME apps.run_command
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_command_test.sh $<TARGET_FILE:knitcal>)
 add_test(NAME apps.study_command
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/study_command_test.sh $<TARGET_FILE:knitcal>)
-set_tests_properties(apps.swatch_command apps.simulate_command apps.run_command apps.study_command PROPERTIES LABELS apps)
+add_test(NAME apps.fit_command
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/apps/fit_command_test.sh $<TARGET_FILE:knitcal>)
+set_tests_properties(apps.swatch_command apps.simulate_command apps.run_command apps.study_command apps.fit_command
+                     PROPERTIES LABELS apps)

@@ -7,8 +7,10 @@
 
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "sim/errors.hpp"
 
@@ -330,6 +332,53 @@ TEST(FitEdm, ZeroColumnAndTooFewResiduals) {
       << "same projection, σ² with m − p = 2 against 3";
   EXPECT_TRUE(std::isnan(expected_distance_to_minimum(r.head(2), J.topRows(2))));
   EXPECT_TRUE(std::isnan(expected_distance_to_minimum(r, Eigen::MatrixXd())));
+}
+
+// A tensile run covers 0 to max_strain: samples beyond max_strain, or
+// below zero by more than a lab pull's own zero (1.5 %), would be fitted
+// against an extrapolation. Refused, naming the target, curve and strain.
+TEST_F(FitConfig, TensileSamplesOutsideTheRunsStrainRange) {
+  expect_error(base(kb(), target("good.csv", "set = [\"max_strain=0.25\"]\n")), "targets[0].curve",
+               {"target \"t\"", "good.csv", "strain 0.3", "max_strain = 0.25", "x_max"});
+  // In a [protocol]-style table too.
+  expect_error(base(kb(), "[[targets]]\nname = \"inline\"\nprotocol = { protocol = \"tensile\", max_strain = 0.2 }\n"
+                          "curve = \"good.csv\"\n"),
+               "targets[0].curve", {"target \"inline\"", "strain 0.3", "max_strain = 0.2"});
+  write("negative.csv", "strain,force_N_per_m\n-0.05,0\n0.1,1\n0.2,2\n0.3,4\n");
+  expect_error(base(kb(), target("negative.csv")), "targets[0].curve",
+               {"target \"t\"", "negative.csv", "strain -0.05", "≥ 0", "x_min"});
+  // Cropped away, the samples are fine; so is a lab pull's zero a little
+  // below 0 (the shipped real pulls start within −1.2 %), and a curve
+  // ending exactly at max_strain.
+  EXPECT_EQ(load(base(kb(), target("negative.csv", "x_min = 0\n"))).targets[0].x.size(), 3u);
+  write("lab_zero.csv", "strain,force_N_per_m\n-0.012,0\n0.1,1\n0.2,2\n0.3,4\n");
+  EXPECT_EQ(load(base(kb(), target("lab_zero.csv"))).targets[0].x.size(), 4u);
+  EXPECT_EQ(load(base(kb(), target("good.csv", "set = [\"max_strain=0.3\"]\n"))).targets[0].x.size(), 4u);
+  EXPECT_EQ(load(base(kb(), target("good.csv", "set = [\"max_strain=0.4\"]\nx_max = 0.25\n"))).targets[0].x.size(),
+            3u);
+}
+
+// Every shipped fit file passes the reader's checks (its curves, bounds and
+// swatch geometry included). Those reading ../shared/data/real need it.
+TEST(ShippedFits, EveryFileLoads) {
+  int loaded = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(KNITCAL_SOURCE_DIR) / "data/fits")) {
+    if (entry.path().extension() != ".toml") continue;
+    std::ifstream in(entry.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.find("shared/data/real") != std::string::npos &&
+        !fs::exists(fs::path(KNITCAL_SOURCE_DIR) / "../shared/data/real")) {
+      std::printf("  %s: skipped (no ../shared/data/real)\n", entry.path().filename().c_str());
+      continue;
+    }
+    EXPECT_NO_THROW({
+      const FitProblem pb = load_fit_file(entry.path().string());
+      std::printf("  %s: %zu parameters, %zu targets\n", entry.path().filename().c_str(), pb.parameters.size(),
+                  pb.targets.size());
+    }) << entry.path();
+    ++loaded;
+  }
+  EXPECT_GE(loaded, 5);
 }
 
 TEST_F(FitConfig, InlineProtocolTableAndRelativePaths) {

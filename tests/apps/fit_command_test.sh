@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# End-to-end checks of `knitcal fit`: exit codes, messages and no output on
+# bad input.
+set -u
+KNITCAL=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; else echo "ok: $1"; fi; }
+
+printf 'strain,force_N_per_m\n0.05,0.5\n0.1,1.0\n0.15,1.5\n0.2,2.0\n' >"$tmp/course.csv"
+# The acrylic garter's geometry on 3 × 3 loops.
+swatch='[swatch]
+pattern = "garter"
+courses = 3
+wales = 3
+loop_width_mm = 2.4
+loop_height_mm = 2.0
+yarn_radius_mm = 0.54
+yarn_length_per_stitch_mm = 10.55
+
+[material]
+preset = "sweater"
+wrapping_stiffness_N = 0.1
+'
+kb='[[parameters]]
+name = "k_b"
+lower = 1e-9
+upper = 1e-6
+start = 7e-8
+'
+course() {  # SET: the target's set array
+  printf '[[targets]]\nname = "course"\nprotocol = "tensile"\ndirection = "course"\neffects = "-friction"\nset = %s\ncurve = "course.csv"\n' "$1"
+}
+
+printf '%s\n%s\n%s\n' "$swatch" "$kb" "$(course '["load_steps=3", "max_strain=0.15"]')" >"$tmp/beyond.toml"
+"$KNITCAL" fit "$tmp/beyond.toml" -o "$tmp/f.h5" 2>"$tmp/err"; rc=$?
+check "a curve beyond max_strain names the fit file, target, curve and strain" \
+  "[ $rc -eq 2 ] && grep -q \"beyond.toml: key 'targets\\[0\\].curve'\" '$tmp/err' && grep -q 'target \"course\"' '$tmp/err' && grep -q 'course.csv, strain 0.2' '$tmp/err' && grep -q 'max_strain = 0.15' '$tmp/err' && [ ! -e '$tmp/f.h5' ]"
+
+exit $fail
