@@ -14,7 +14,10 @@
 // unknown keys inside [swatch] are errors.
 #include "sim/swatch_spec.hpp"
 
+#include <algorithm>
 #include <climits>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <vector>
 
@@ -71,6 +74,47 @@ std::optional<FieldIssue> first_issue(const SwatchSpec& s) {
   if (s.yarn_length_per_stitch_m)
     if (auto i = positive_finite("yarn_length_per_stitch_m", *s.yarn_length_per_stitch_m)) return i;
   return loop_shape_issue(s.loop_shape, "loop_shape");
+}
+
+// Physical bounds on the geometry a swatch file gives. They hold for the
+// file, not for every SwatchSpec: rest-shape compensation may shrink the
+// loops of a spec built from a valid file.
+//
+//  * The yarn's diameter 2r is at most the loop width and the loop height:
+//    every part of the layout has a copy in the neighbouring wale one loop
+//    width away and in the neighbouring course about one loop height away,
+//    and centrelines closer than 2r are yarns inside each other.
+//  * A stitch's yarn at least reaches the next wale (one loop width along
+//    the course) and, to interlock with the course above, climbs about one
+//    loop height and comes back down: even a yarn of no thickness needs
+//    √(w² + (2h)²) per stitch.
+struct GeometryIssue {
+  std::string base;  // key without its _m / _mm
+  std::string problem;
+};
+std::optional<GeometryIssue> geometry_issue(const SwatchSpec& s) {
+  auto mm = [](double m) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g mm", m * 1e3);
+    return std::string(buf);
+  };
+  const double pitch = std::min(s.loop_width_m, s.loop_height_m);
+  if (2 * s.yarn_radius_m > pitch * (1 + 1e-12))
+    return GeometryIssue{
+        "yarn_radius",
+        "the yarn diameter " + mm(2 * s.yarn_radius_m) + " exceeds the loop " +
+            (s.loop_width_m <= s.loop_height_m ? "width " + mm(s.loop_width_m) : "height " + mm(s.loop_height_m)) +
+            ": neighbouring loops' yarns would lie inside each other; the radius must be at most " + mm(pitch / 2)};
+  if (s.yarn_length_per_stitch_m) {
+    const double least = std::hypot(s.loop_width_m, 2 * s.loop_height_m);
+    if (*s.yarn_length_per_stitch_m < least)
+      return GeometryIssue{"yarn_length_per_stitch",
+                           "must be at least √(w² + (2h)²) = " + mm(least) + " for loops of " +
+                               mm(s.loop_width_m) + " × " + mm(s.loop_height_m) +
+                               " (a stitch's yarn reaches the next wale and climbs into the course above and "
+                               "back)"};
+  }
+  return std::nullopt;
 }
 
 std::string loop_shape_array(const LoopShape& shape) {
@@ -193,6 +237,16 @@ SwatchSpec parse_swatch_toml(const std::string& text, const std::string& source)
   if (auto issue = first_issue(s)) {
     const toml::node* given = r.node(issue->field);
     r.fail(issue->field, given ? toml_util::render(*given) : issue->value, issue->problem);
+  }
+  if (auto issue = geometry_issue(s)) {
+    // The key the file gave (_mm or _m), else the preset's value in m.
+    const std::string key = issue->base + (r.has(issue->base + "_mm") ? "_mm" : "_m");
+    std::string value;
+    if (const toml::node* given = r.node(key)) value = toml_util::render(*given);
+    else if (issue->base == "loop_width") value = format_double(s.loop_width_m) + " (the preset's)";
+    else if (issue->base == "loop_height") value = format_double(s.loop_height_m) + " (the preset's)";
+    else value = format_double(s.yarn_radius_m) + " (the preset's)";
+    r.fail(key, value, issue->problem);
   }
   return s;
 }

@@ -140,7 +140,7 @@ TEST(SwatchToml, RoundTripsExactly) {
   s.pattern = Pattern{PatternKind::Rib, 3};
   s.courses = 7;
   s.wales = 33;
-  s.loop_width_m = 0.1 + 0.2;
+  s.loop_width_m = (0.1 + 0.2) * 1e-2;  // not a short decimal (and a loop the yarn fits)
   s.loop_height_m = std::nextafter(3e-3, 1.0);
   s.yarn_radius_m = 1.0 / 3.0 * 1e-3;
   s.yarn_length_per_stitch_m = 1.234567890123e-2;
@@ -329,6 +329,32 @@ TEST(SwatchErrors, OutOfRange) {
       full_swatch() + "loop_shape = [[0,1,0],[0,1,0],[2,2,2],[3,3,3]]\n", "swatch.loop_shape",
       "[0.0, 1.0, 0.0]");
   EXPECT_TRUE(contains(e3.what(), "H1 and H2 coincide"));
+}
+
+// Geometry no yarn can have: a yarn thicker
+// than the loop spacing (neighbouring loops' yarns inside each other), a
+// stitch too short to reach the next wale and the course above.
+TEST(SwatchErrors, ImplausibleGeometry) {
+  const auto e2 = expect_error("thick.toml", full_swatch("yarn_radius_mm", "yarn_radius_mm = 1.6"),
+                               "swatch.yarn_radius_mm", "1.6");
+  EXPECT_TRUE(contains(e2.what(), "diameter 3.2 mm exceeds the loop width 3 mm")) << e2.what();
+  EXPECT_TRUE(contains(e2.what(), "at most 1.5 mm")) << e2.what();
+  // The loop height limits it when it is the smaller spacing.
+  const auto e3 = expect_error("flat.toml", full_swatch("loop_height_mm", "loop_height_mm = 1.2"),
+                               "swatch.yarn_radius_mm", "0.75");
+  EXPECT_TRUE(contains(e3.what(), "loop height 1.2 mm")) << e3.what();
+  // With a preset the radius is the preset's, in metres.
+  const auto e4 = expect_error("preset.toml", "[swatch]\npreset = \"sweater\"\nloop_width_mm = 1\n",
+                               "swatch.yarn_radius_m", "0.00075 (the preset's)");
+  const auto e5 = expect_error("short.toml", full_swatch() + "yarn_length_per_stitch_mm = 1e-6\n",
+                               "swatch.yarn_length_per_stitch_mm", "1e-06");
+  EXPECT_TRUE(contains(e5.what(), "at least √(w² + (2h)²) = 6.708 mm")) << e5.what();
+  // At the limits: a diameter equal to the loop height (scripts/anisotropy_scan's
+  // r = 1.0 mm on the acrylic garter's 2.4 × 2.0 mm loops), and √(w² + (2h)²).
+  const SwatchSpec ok = load_swatch_file(
+      write_file("acrylic.toml", "[swatch]\npattern = \"garter\"\ncourses = 5\nwales = 5\nloop_width_mm = 2.4\n"
+                                 "loop_height_mm = 2.0\nyarn_radius_mm = 1.0\nyarn_length_per_stitch_mm = 4.7\n"));
+  EXPECT_EQ(ok.yarn_radius_m, 1e-3);
 }
 
 TEST(SwatchErrors, UnknownPattern) {
