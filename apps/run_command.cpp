@@ -89,6 +89,13 @@ void register_run(CLI::App& app) {
       if (run->config_file) inputs.push_back(*run->config_file);
       check_outputs({{"-o", run->output}, {"--csv", run->csv}, {"--loop-shape-out", run->loop_shape_out}}, inputs);
       const SwatchSpec spec = flags->spec();
+      if (o.kind == ProtocolKind::Relax)
+        if (const auto p = relax_size_problem(spec)) {
+          // Name what the user gave: the flag, else the swatch file.
+          const bool flag = p->key == "courses" ? flags->courses.has_value() : flags->wales.has_value();
+          throw ConfigError(flag ? "--" + p->key : flags->swatch_file.value_or("knitcal run relax"), p->key, p->value,
+                            p->problem);
+        }
       const Material material = flags->material();
       const Effects effects = flags->effects(protocol_effects(o));
       // SIGINT / SIGTERM end the run at its next load or time step with the

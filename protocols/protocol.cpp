@@ -1177,6 +1177,17 @@ Material protocol_material(const Material& material, const ProtocolOptions& opti
   return m;
 }
 
+std::optional<SizeProblem> relax_size_problem(const SwatchSpec& spec) {
+  const int border = RestShapeOptions{}.border, need = 2 * border + 2;
+  for (const auto& [key, n] : {std::pair<const char*, int>{"courses", spec.courses}, {"wales", spec.wales}})
+    if (n < need)
+      return SizeProblem{key, std::to_string(n),
+                         "the relax protocol measures the loops inside a border of " + std::to_string(border) +
+                             " on every side (a 2 × 2 interior with full 5 × 5 neighbourhoods): the swatch needs "
+                             "at least " + std::to_string(need) + " " + key};
+  return std::nullopt;
+}
+
 SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material, const ProtocolOptions& options) {
   if (!options.compensate || options.kind == ProtocolKind::Relax) return spec;
   const RestShapeResult rs = compensate_rest_shape(spec, material);
@@ -1199,6 +1210,8 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
     RestShapeOptions ro;
     ro.patch_courses = spec_in.courses;
     ro.patch_wales = spec_in.wales;
+    // The patch is the swatch itself: name its keys, not the patch's.
+    if (const auto p = relax_size_problem(spec_in)) throw ConfigError("swatch", p->key, p->value, p->problem);
     ro.tolerance = options.tolerance;
     progress(0.0, "relaxing");
     const RestShapeResult rs = compensate_rest_shape(spec_in, material, ro);

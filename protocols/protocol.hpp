@@ -212,6 +212,14 @@ using ProtocolProgress = std::function<void(double fraction, const std::string& 
 // fitter) compute it once and run with compensate = false.
 SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material, const ProtocolOptions& options);
 
+// Why the relax protocol cannot measure this swatch (too few courses or
+// wales for its border and interior): the swatch key, its value and the
+// problem; nullopt when it can.
+struct SizeProblem {
+  std::string key, value, problem;
+};
+std::optional<SizeProblem> relax_size_problem(const SwatchSpec& spec);
+
 // The material the rig simulates: the given one, with gravity across the
 // swatch plane (0, 0, −|g|) on a horizontal rig (ProtocolOptions::horizontal_rig).
 Material protocol_material(const Material& material, const ProtocolOptions& options);

@@ -51,6 +51,11 @@ check "a loop-shape output that is a folder is refused before the run" "[ $rc -e
 check "negative exact_below" "[ $rc -eq 2 ] && grep -q exact_below '$tmp/err'"
 "$KNITCAL" run shear --courses 3 --wales 3 --set kes.g_to_deg=0.1 2>"$tmp/err"; rc=$?
 check "a bad KES range names its kes. key" "[ $rc -eq 2 ] && grep -q 'kes.g_to_deg' '$tmp/err'"
+"$KNITCAL" run relax --courses 5 --wales 6 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "relax on too few courses names --courses, not the internal patch key" "[ $rc -eq 2 ] && grep -q -- \"--courses: key 'courses'\" '$tmp/err' && grep -q 'at least 6 courses (got 5)' '$tmp/err' && ! grep -q patch_ '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+printf '[swatch]\npreset = "sweater"\ncourses = 6\nwales = 4\n' >"$tmp/narrow.toml"
+"$KNITCAL" run relax --swatch "$tmp/narrow.toml" -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "relax on a swatch file with too few wales names the file" "[ $rc -eq 2 ] && grep -q \"narrow.toml: key 'wales'\" '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 "$KNITCAL" run bend --courses 5 --wales 5 --set bend_gauge_m=0.05 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
 check "a bending gauge the swatch cannot give is refused with the allowed range" "[ $rc -eq 2 ] && grep -q \"bend_gauge_m'\" '$tmp/err' && grep -q '(got 0.05)' '$tmp/err' && grep -q '6 to 12 mm' '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 "$KNITCAL" run bend --courses 4 --wales 4 --effects=-friction --set load_steps=2 --set max_curvature_per_m=100 \
