@@ -488,6 +488,19 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     if (p.log && !(p.lower > 0))
       r.fail("lower", format_double(p.lower), "must be positive for a log parameter (or set log = false)");
     if (p.id == FitParameter::Friction && p.lower < 0) r.fail("lower", format_double(p.lower), "μ must be ≥ 0");
+    // The fit may try any value between the bounds (log = false: down to
+    // the lower bound itself): each must be a valid material, checked here
+    // rather than when a step first reaches it.
+    for (const auto& [key, v] : {std::pair<const char*, double>{"lower", p.lower}, {"upper", p.upper}}) {
+      Material m = pb.material;
+      set_parameter(m, p.id, v);
+      std::string problem = m.validate();
+      if (problem.empty()) continue;
+      if (const auto got = problem.rfind(" (got "); got != std::string::npos) problem.erase(got);
+      r.fail(key, format_double(v),
+             p.name + " sets the material's " + problem + ", and the fit may try values up to this bound" +
+                 (p.log ? "" : " (log = false)"));
+    }
     const auto start = r.number("start");
     p.start = start ? *start : get_parameter(pb.material, p.id);
     if (!(p.start >= p.lower && p.start <= p.upper))

@@ -38,4 +38,10 @@ printf '%s\n%s\n%s\n' "$swatch" "$kb" "$(course '["load_steps=3", "max_strain=0.
 check "a curve beyond max_strain names the fit file, target, curve and strain" \
   "[ $rc -eq 2 ] && grep -q \"beyond.toml: key 'targets\\[0\\].curve'\" '$tmp/err' && grep -q 'target \"course\"' '$tmp/err' && grep -q 'course.csv, strain 0.2' '$tmp/err' && grep -q 'max_strain = 0.15' '$tmp/err' && [ ! -e '$tmp/f.h5' ]"
 
+printf '%s\n[[parameters]]\nname = "k_b"\nlog = false\nlower = -1e-9\nupper = 1e-6\nstart = 7e-8\n\n%s\n' "$swatch" \
+  "$(course '["load_steps=3"]')" >"$tmp/linear.toml"
+"$KNITCAL" fit "$tmp/linear.toml" -o "$tmp/f.h5" 2>"$tmp/err"; rc=$?
+check "a negative lower bound with log = false is refused when the file is read" \
+  "[ $rc -eq 2 ] && grep -q \"linear.toml: key 'parameters\\[0\\].lower'\" '$tmp/err' && grep -q 'bending_stiffness_N_m2: must be positive' '$tmp/err' && grep -q '(got -1e-09)' '$tmp/err' && [ ! -e '$tmp/f.h5' ]"
+
 exit $fail

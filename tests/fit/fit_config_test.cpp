@@ -358,6 +358,21 @@ TEST_F(FitConfig, TensileSamplesOutsideTheRunsStrainRange) {
             3u);
 }
 
+// A bound the material refuses is an error of the fit file, found when it
+// is read, not when a step of the fit first reaches it (log = false lets
+// the fit reach the bound itself).
+TEST_F(FitConfig, BoundsMustBeValidMaterialValues) {
+  expect_error(base("[[parameters]]\nname = \"k_b\"\nlog = false\nlower = -1e-9\nupper = 1e-7\n",
+                    target("good.csv")),
+               "parameters[0].lower", {"-1e-09", "k_b", "bending_stiffness_N_m2", "must be positive", "log = false"});
+  expect_error(base("[[parameters]]\nname = \"alpha\"\nlog = false\nlower = -1\nupper = 10\nstart = 1\n",
+                    target("good.csv")),
+               "parameters[0].lower", {"-1.0", "rayleigh_alpha_per_s", "non-negative"});
+  // Zero is a valid damping, so a linear alpha may start its range there.
+  EXPECT_NO_THROW(load(base("[[parameters]]\nname = \"alpha\"\nlog = false\nlower = 0\nupper = 10\nstart = 1\n",
+                            target("good.csv"))));
+}
+
 // Every shipped fit file passes the reader's checks (its curves, bounds and
 // swatch geometry included). Those reading ../shared/data/real need it.
 TEST(ShippedFits, EveryFileLoads) {
