@@ -39,7 +39,7 @@ void register_fit(CLI::App& app) {
   cmd->add_flag("--json", f->json, "print a JSON summary on stdout");
   cmd->add_flag("--resume", f->resume, "continue from the checkpoint");
   cmd->add_option("--max-iterations", f->max_iterations, "iteration limit (overrides [fit] max_iterations)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 10000));  // as [fit] max_iterations
   cmd->callback([f] {
     set_selected([f] {
       check_outputs({{"-o", f->output}}, {f->file});

@@ -44,4 +44,8 @@ printf '%s\n[[parameters]]\nname = "k_b"\nlog = false\nlower = -1e-9\nupper = 1e
 check "a negative lower bound with log = false is refused when the file is read" \
   "[ $rc -eq 2 ] && grep -q \"linear.toml: key 'parameters\\[0\\].lower'\" '$tmp/err' && grep -q 'bending_stiffness_N_m2: must be positive' '$tmp/err' && grep -q '(got -1e-09)' '$tmp/err' && [ ! -e '$tmp/f.h5' ]"
 
+"$KNITCAL" fit "$tmp/beyond.toml" -o "$tmp/f.h5" --max-iterations -1 2>"$tmp/err"; rc=$?
+check "--max-iterations -1 gives the range 0 to 10000 (as [fit] max_iterations), not a 300-digit bound" \
+  "[ $rc -ne 0 ] && grep -q -- '--max-iterations: Value -1 not in range 0 to 10000' '$tmp/err' && ! grep -q '[0-9]\\{30\\}' '$tmp/err' && [ ! -e '$tmp/f.h5' ]"
+
 exit $fail
