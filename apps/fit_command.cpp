@@ -5,7 +5,8 @@
 // Exit status: 0 when the fit ran, converged or not ("converged" in the JSON
 // and a line on stderr say which; the best point is written either way, so
 // that a fit cut short by --max-iterations can be resumed); 2 for bad input,
-// 3 for a numerical failure.
+// 3 for a numerical failure, a start whose simulation fails included (one
+// message naming the target and why; no result file, no checkpoint).
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -52,6 +53,8 @@ void register_fit(CLI::App& app) {
       std::fprintf(stderr, "fit %s: %zu parameters, %zu targets, checkpoint %s\n", f->file.c_str(),
                    pb.parameters.size(), pb.targets.size(), run.checkpoint.c_str());
       const FitResult r = run_fit(pb, run);
+      // Nothing was fitted: one message, no result file, nothing to resume.
+      if (r.start_failed) throw NumericalError("fit " + f->file + ": " + r.message);
       write_fit_result(f->output, pb, r, "fit " + f->file);
       if (!r.converged)
         std::fprintf(stderr, "knitcal: fit did not converge: %s (best point written; --resume continues)\n",

@@ -271,6 +271,7 @@ class Evaluator {
     }
   }
   int num_residuals() const { return m_; }
+  void set_log(std::function<void(const std::string&)> log) { log_ = std::move(log); }
   bool inside(const std::vector<double>& theta) const {
     for (size_t j = 0; j < theta.size(); ++j) {
       const ParameterSpec& ps = pb_.parameters[j];
@@ -1065,8 +1066,19 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
     so.jacobi_scaling = false;
     so.min_lm_diagonal = so.max_lm_diagonal = 1.0;
   }
+  // The start first (residuals and Jacobian, as Ceres' first evaluation
+  // would ask, so it finds them cached). When its simulation fails there is
+  // nothing to fit: Ceres is not started (it would only log its own
+  // "Terminating" line), the evaluator's lines about that point are
+  // dropped, and the caller reports res.message once.
+  std::vector<std::string> held;
+  ev.set_log([&held](const std::string& line) { held.push_back(line); });
+  const bool start_failed = !ev.evaluate(theta, true)->failure.empty();
+  ev.set_log(run.log);
+  if (!start_failed && run.log)
+    for (const std::string& line : held) run.log(line);
   ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
+  if (!start_failed) ceres::Solve(so, &problem, &summary);
 
   // Best point, its residuals and Jacobian (cached by the last iteration).
   // Ceres never accepts a point whose simulation failed, so only the start
@@ -1092,12 +1104,12 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   if (so.max_num_iterations == 0)
     res.message = run.resume ? "no iterations left (max_iterations reached before resuming)"
                              : "no iterations (max_iterations = 0): the start point evaluated only";
+  res.start_failed = start_failed;
   if (failed_point) {
     res.converged = false;
     res.message = std::string("the simulation failed at ") +
-                  (run.resume ? "the checkpoint's point" : "the start point") + " (" + e->failure +
-                  "); nothing was fitted: change the start or the bounds";
-    if (run.log) run.log("fit: " + res.message);
+                  (run.resume ? "the checkpoint's point " : "the start point ") + describe_point(pb, theta, 6) +
+                  " (" + e->failure + "); nothing was fitted: change the start or the bounds";
   }
 
   // The covariance's Jacobian: central differences of curves that jump
@@ -1247,7 +1259,8 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   }
   res.history = state.cp.history;
   res.wall_s = state.wall_s0 + std::chrono::duration<double>(Clock::now() - t0).count();
-  if (!run.checkpoint.empty()) {
+  // A start that could not be simulated leaves no checkpoint to resume from.
+  if (!run.checkpoint.empty() && !start_failed) {
     state.cp.theta = theta;
     state.cp.wall_s = res.wall_s;
     state.cp.simulations = res.simulations;

@@ -192,6 +192,10 @@ struct FitResult {
   double wall_s = 0;
   double residual_sigma = 0;   // √(2 cost / (m − p)): the residual scale the covariance uses
   bool resumed = false;
+  // The start (or, resumed, the checkpoint's point) could not be simulated:
+  // nothing was fitted, message says which target failed and why, and no
+  // checkpoint was written.
+  bool start_failed = false;
 };
 
 constexpr double kRoughJacobian = 0.5;

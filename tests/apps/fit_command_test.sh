@@ -33,6 +33,16 @@ course() {  # SET: the target's set array
   printf '[[targets]]\nname = "course"\nprotocol = "tensile"\ndirection = "course"\neffects = "-friction"\nset = %s\ncurve = "course.csv"\n' "$1"
 }
 
+# That swatch's course pull fails to mount at every k_b (tests/fit/fit_run_test.cpp).
+printf '%s\n%s\n%s\n[fit]\nmax_iterations = 2\n' "$swatch" "$kb" \
+  "$(course '["load_steps=3", "max_strain=0.2", "max_force_N_per_m=10"]')" >"$tmp/fails.toml"
+"$KNITCAL" fit "$tmp/fails.toml" -o "$tmp/f.h5" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a start that cannot be simulated exits 3" "[ $rc -eq 3 ]"
+check "it says once which target failed at the start and why" \
+  "[ \$(grep -c 'start point' '$tmp/err') -eq 1 ] && grep -q 'target course' '$tmp/err' && grep -q 'mounting the swatch' '$tmp/err'"
+check "it does not suggest resuming, nor print Ceres' termination" "! grep -qi -- 'resume' '$tmp/err' && ! grep -q 'Terminating' '$tmp/err'"
+check "no output and no checkpoint" "[ ! -e '$tmp/f.h5' ] && [ ! -e '$tmp/f.h5.tmp' ] && [ ! -e '$tmp/f.h5.checkpoint' ]"
+
 printf '%s\n%s\n%s\n' "$swatch" "$kb" "$(course '["load_steps=3", "max_strain=0.15"]')" >"$tmp/beyond.toml"
 "$KNITCAL" fit "$tmp/beyond.toml" -o "$tmp/f.h5" 2>"$tmp/err"; rc=$?
 check "a curve beyond max_strain names the fit file, target, curve and strain" \

@@ -115,9 +115,15 @@ TEST_F(FitRun, FailedSimulationAtTheStartStopsTheFitAndSaysWhy) {
   std::vector<std::string> lines;
   FitRunOptions run;
   run.log = [&](const std::string& l) { lines.push_back(l); };
+  run.checkpoint = path("out.h5.checkpoint");
   const FitResult r = run_fit(pb, run);
   EXPECT_FALSE(r.converged) << r.message;
-  EXPECT_NE(r.message.find("start point"), std::string::npos) << r.message;
+  // Said once, by the message (the caller prints it), not also in the
+  // progress lines; and no checkpoint invites a --resume.
+  EXPECT_TRUE(r.start_failed);
+  for (const auto& l : lines) EXPECT_EQ(l.find("failed"), std::string::npos) << l;
+  EXPECT_FALSE(fs::exists(run.checkpoint));
+  EXPECT_NE(r.message.find("start point k_b=7e-08"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("target course"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("mounting the swatch"), std::string::npos) << r.message;
   EXPECT_TRUE(std::isnan(r.cost)) << r.cost;
