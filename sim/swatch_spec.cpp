@@ -80,6 +80,8 @@ std::optional<FieldIssue> first_issue(const SwatchSpec& s) {
 // file, not for every SwatchSpec: rest-shape compensation may shrink the
 // loops of a spec built from a valid file.
 //
+//  * A loop is at least kMinLoopSize across: no yarn is thinner than its
+//    fibres (~10 µm), and a loop holds at least two yarn legs.
 //  * The yarn's diameter 2r is at most the loop width and the loop height:
 //    every part of the layout has a copy in the neighbouring wale one loop
 //    width away and in the neighbouring course about one loop height away,
@@ -88,6 +90,7 @@ std::optional<FieldIssue> first_issue(const SwatchSpec& s) {
 //    the course) and, to interlock with the course above, climbs about one
 //    loop height and comes back down: even a yarn of no thickness needs
 //    √(w² + (2h)²) per stitch.
+constexpr double kMinLoopSize = 1e-5;  // m
 struct GeometryIssue {
   std::string base;  // key without its _m / _mm
   std::string problem;
@@ -98,6 +101,11 @@ std::optional<GeometryIssue> geometry_issue(const SwatchSpec& s) {
     std::snprintf(buf, sizeof buf, "%.4g mm", m * 1e3);
     return std::string(buf);
   };
+  for (const auto& [base, v] : {std::pair<const char*, double>{"loop_width", s.loop_width_m},
+                                {"loop_height", s.loop_height_m}})
+    if (v < kMinLoopSize)
+      return GeometryIssue{base, "must be at least " + mm(kMinLoopSize) +
+                                     " (a loop holds two yarn legs, and no yarn is thinner than its fibres)"};
   const double pitch = std::min(s.loop_width_m, s.loop_height_m);
   if (2 * s.yarn_radius_m > pitch * (1 + 1e-12))
     return GeometryIssue{

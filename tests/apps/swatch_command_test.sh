@@ -42,6 +42,9 @@ check "a swatch file past the limit names the file" "[ $rc -eq 2 ] && grep -q hu
 "$KNITCAL" swatch --swatch "$tmp/huge.toml" -o "$tmp/huge.toml" 2>"$tmp/err"; rc=$?
 check "an output onto the swatch file is refused" "[ $rc -eq 2 ] && grep -q 'also an input' '$tmp/err' && grep -q 2147483647 '$tmp/huge.toml'"
 
+printf '[swatch]\npattern = "garter"\ncourses = 4\nwales = 4\nloop_width_mm = 1e-300\nloop_height_mm = 3\nyarn_radius_mm = 0.75\n' >"$tmp/tiny.toml"
+"$KNITCAL" swatch --swatch "$tmp/tiny.toml" -o "$tmp/bad.h5" 2>"$tmp/err"; rc=$?
+check "a loop width of 1e-300 mm says it is too small" "[ $rc -eq 2 ] && grep -q 'tiny.toml' '$tmp/err' && grep -q \"swatch.loop_width_mm': must be at least 0.01 mm\" '$tmp/err' && grep -q '(got 1e-300)' '$tmp/err' && [ ! -e '$tmp/bad.h5' ]"
 printf '[swatch]\npattern = "garter"\ncourses = 4\nwales = 4\nloop_width_mm = 2.4\nloop_height_mm = 2.0\nyarn_radius_mm = 1.5\n' >"$tmp/thick.toml"
 "$KNITCAL" swatch --swatch "$tmp/thick.toml" -o "$tmp/bad.h5" 2>"$tmp/err"; rc=$?
 check "a yarn thicker than the loop height names the radius and the height" "[ $rc -eq 2 ] && grep -q 'thick.toml' '$tmp/err' && grep -q 'yarn_radius_mm' '$tmp/err' && grep -q 'loop height 2 mm' '$tmp/err' && grep -q '(got 1.5)' '$tmp/err' && [ ! -e '$tmp/bad.h5' ]"

@@ -331,10 +331,13 @@ TEST(SwatchErrors, OutOfRange) {
   EXPECT_TRUE(contains(e3.what(), "H1 and H2 coincide"));
 }
 
-// Geometry no yarn can have: a yarn thicker
+// Geometry no yarn can have: loops smaller than a fibre, a yarn thicker
 // than the loop spacing (neighbouring loops' yarns inside each other), a
 // stitch too short to reach the next wale and the course above.
 TEST(SwatchErrors, ImplausibleGeometry) {
+  const auto e1 = expect_error("tiny_width.toml", full_swatch("loop_width_mm", "loop_width_mm = 1e-300"),
+                               "swatch.loop_width_mm", "1e-300");
+  EXPECT_TRUE(contains(e1.what(), "must be at least 0.01 mm")) << e1.what();
   const auto e2 = expect_error("thick.toml", full_swatch("yarn_radius_mm", "yarn_radius_mm = 1.6"),
                                "swatch.yarn_radius_mm", "1.6");
   EXPECT_TRUE(contains(e2.what(), "diameter 3.2 mm exceeds the loop width 3 mm")) << e2.what();
