@@ -245,6 +245,9 @@ std::string ProtocolOptions::validate() const {
     return "shear_angle_deg: must be in (0, 45) degrees (got " + format_double(shear_angle_deg) + ")";
   if (!(pretension_N_per_m >= 0))
     return "pretension_N_per_m: must be ≥ 0 (got " + format_double(pretension_N_per_m) + ")";
+  if (kind == ProtocolKind::Shear && constant_pretension && pretension_N_per_m == 0)
+    return "pretension_N_per_m: 0 with constant_pretension = true leaves clamp B free along the pull, where a "
+           "slack knit has no one place: give a pre-tension > 0 or constant_pretension = false (got 0)";
   if (!(pretension_tolerance > 0 && pretension_tolerance < 1))
     return "pretension_tolerance: must be in (0, 1), a fraction of pretension_N_per_m (got " +
            format_double(pretension_tolerance) + ")";

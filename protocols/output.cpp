@@ -55,6 +55,11 @@ void write_protocol_result(const std::string& path, const ProtocolResult& r, con
     f.attr("/curve", "stop_reason", r.stop_reason);
     for (const auto& [name, values] : r.term_energy)
       if (values.size() == r.curve.size()) f.write("/curve/energy_" + name, values, {values.size()}, "J");
+    if (r.options.kind == ProtocolKind::Shear && r.options.constant_pretension) {
+      f.attr("/curve", "pretension_corrections", static_cast<std::int64_t>(r.pretension_corrections));
+      f.attr("/curve", "pretension_misses", static_cast<std::int64_t>(r.pretension_misses));
+      f.attr("/curve", "pretension_max_deviation", r.pretension_max_deviation_N_per_m, "N/m");
+    }
     for (const auto& [name, values] : r.extra_columns)
       if (values.size() == r.curve.size()) f.write("/curve/" + name, values, {values.size()}, column_units(name));
   }
@@ -125,7 +130,8 @@ std::string protocol_json(const ProtocolResult& r) {
     << ", \"wall_s\": " << json_number(r.wall_s) << ", \"samples\": " << r.curve.size();
   if (r.options.kind == ProtocolKind::Shear && r.options.constant_pretension)
     o << ", \"pretension_corrections\": " << r.pretension_corrections
-      << ", \"pretension_misses\": " << r.pretension_misses;
+      << ", \"pretension_misses\": " << r.pretension_misses
+      << ", \"pretension_max_deviation_N_per_m\": " << json_number(r.pretension_max_deviation_N_per_m);
   if (r.bend_gauge_effective_m) o << ", \"bend_gauge_m_effective\": " << json_number(*r.bend_gauge_effective_m);
   o << ", \"kes\": " << (r.kes.empty() ? std::string("{}") : kes_json(r.kes));
   if (r.release)

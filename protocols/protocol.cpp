@@ -4,6 +4,7 @@
 #include "protocols/protocol.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -63,11 +64,15 @@ struct Rig {
 
   // Reaction per unit clamp width on clamp B along `ax` (N/m): the force
   // the clamp exerts to hold its DoFs, Σ ∂V/∂x over its nodes.
-  double reaction(int ax) const {
+  double reaction(int ax) const { return reactions()[ax]; }
+  // All three components from one assembly.
+  std::array<double, 3> reactions() const {
     const Eigen::VectorXd g = sim->assembler().full_gradient(sim->config);
-    double f = 0;
-    for (int n : clamp_b) f += g[x_index(n) + ax];
-    return f / width;
+    std::array<double, 3> f{0, 0, 0};
+    for (int n : clamp_b)
+      for (int ax = 0; ax < 3; ++ax) f[ax] += g[x_index(n) + ax];
+    for (double& v : f) v /= width;
+    return f;
   }
 
   void set_reference() {
@@ -196,7 +201,7 @@ class Driver {
         return false;
       }
       const double next = std::abs(target - p_) <= std::abs(step) * (1 + 1e-12) ? target : p_ + step;
-      const Eigen::VectorXd saved = rig_.sim->config;
+      const Simulator::Snapshot saved = rig_.sim->snapshot();
       bool ok = false;
       if (rig_.options.rate && !static_only_) {
         ok = dynamic_move(next);
@@ -213,7 +218,7 @@ class Driver {
         for (int attempt = 0; attempt < 2 && !ok; ++attempt) {
           if (attempt == 1) {
             if (!tangent) break;
-            rig_.sim->config = saved;
+            rig_.sim->restore(saved);
             tangent = false;
           }
           if (!tangent) {
@@ -231,8 +236,9 @@ class Driver {
         p_ = next;
         continue;
       }
-      rig_.sim->config = saved;
-      rig_.sim->velocity.setZero();
+      // From the same state, positions, velocities and anchors (a failed
+      // static solve has rolled back itself; a dynamic move has not).
+      rig_.sim->restore(saved);
       ++rig_.failed;
       if (++halvings > rig_.options.max_halvings) return false;
       step /= 2;
@@ -574,8 +580,7 @@ bool load_to_force(Rig& rig, Driver& d, double target_force, double max_strain,
     }
     double next = std::min(d.p() + dp, max_strain);
     const double p_before = d.p(), f_before = f;
-    const Eigen::VectorXd config_before = rig.sim->config;
-    const std::vector<double> anchors_before = rig.anchors();
+    const Simulator::Snapshot before = rig.sim->snapshot();
     // A step that overshoots the target force by more than 2 % is taken
     // again, shortened by the secant through the overshoot.
     for (int tries = 0;; ++tries) {
@@ -588,8 +593,7 @@ bool load_to_force(Rig& rig, Driver& d, double target_force, double max_strain,
       f = rig.reaction(rig.axis);
       if (!(f > target_force * 1.02) || tries >= 6 || !(f > f_before)) break;
       const double shorter = p_before + (next - p_before) * std::max(0.1, (target_force - f_before) / (f - f_before));
-      rig.sim->config = config_before;
-      rig.set_anchors(anchors_before);
+      rig.sim->restore(before);
       d.reset(p_before);
       next = shorter;
     }
@@ -701,15 +705,20 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
 // dead weight) clamp B's normal position is a further unknown: after each
 // load step it is corrected by the secant on the normal reaction T until
 // |T − W| ≤ max(pretension_tolerance·W, 1e-3 N/m) (at most
-// kMaxTensionCorrections solves; a step still outside is counted in
-// `pretension_misses`), and the next step starts from the normal position
-// extrapolated along the path. Quasi-statically each correction re-solves
-// from the step's solution with the anchors as they were before the step,
-// so friction still projects once per load step; in a dynamic run (rate)
-// the load step is retaken from its start with the corrected place.
-// Without constant_pretension the separation reached at pre-tension is held
-// and T drifts (the specimen lengthens by 1/cos φ − 1).
+// kMaxTensionCorrections corrections; a step still outside is counted in
+// `pretension_misses` and the largest |T − W| recorded), and the next step
+// starts from the normal position extrapolated along the path (by at most
+// kMaxNormalStep of the separation). Within a load step the normal offset
+// moves in proportion to the path parameter, so a halved step takes its
+// share of it. Quasi-statically each correction re-solves from the step's
+// solution with the anchors as they were before the step, so friction
+// still projects once per load step (a correction that fails is undone and
+// halved); in a dynamic run (rate) the load step is retaken from its start
+// (Simulator::Snapshot) with the corrected place. Without
+// constant_pretension the separation reached at pre-tension is held and T
+// drifts (the specimen lengthens by 1/cos φ − 1).
 constexpr int kMaxTensionCorrections = 8;
+constexpr double kMaxNormalStep = 0.02;  // of the separation, per correction or extrapolation
 
 void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const double W = rig.options.pretension_N_per_m;
@@ -731,24 +740,32 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   for (int n = 0; n < rig.model.layout.num_nodes(); ++n)
     w[n] = std::clamp((base[x_index(n) + rig.axis] - a0) / sep, 0.0, 1.0);
   const double deg = M_PI / 180;
-  double normal = 0;  // clamp B's normal offset from its pre-tensioned place, m
+  // Clamp B's normal offset from its pre-tensioned place (m): `normal` at
+  // the end of the current load step, `from_normal` at its start (path
+  // parameter from_p; to_p its end). In between it moves with p.
+  double normal = 0, from_normal = 0, from_p = 0, to_p = 0;
+  auto offset = [&normal, &from_normal, &from_p, &to_p](double p) {
+    if (to_p == from_p) return normal;
+    return from_normal + (normal - from_normal) * std::clamp((p - from_p) / (to_p - from_p), 0.0, 1.0);
+  };
   Path path;
-  path.place = [&rig, &normal, base, sep, deg](double p, Eigen::VectorXd& c) {
+  path.place = [&rig, &offset, base, sep, deg](double p, Eigen::VectorXd& c) {
     // Clamp A stays where it grips (the prediction below moves every node).
     for (int n : rig.clamp_a)
       for (int k = 0; k < 3; ++k) c[x_index(n) + k] = base[x_index(n) + k];
+    const double along = offset(p);
     for (int n : rig.clamp_b) {
       for (int k = 0; k < 3; ++k) c[x_index(n) + k] = base[x_index(n) + k];
       c[x_index(n) + rig.trans] += sep * std::tan(p * deg);
-      c[x_index(n) + rig.axis] += normal;
+      c[x_index(n) + rig.axis] += along;
     }
   };
   // Every node moves by its position between the clamps: sideways with the
-  // shear, and along the axis with clamp B's normal offset (read from where
+  // shear, and along the axis with clamp B's normal offset (from where
   // clamp B is in `c`).
-  path.predict = [&rig, &normal, w, sep, deg, b0](double p0, double p1, Eigen::VectorXd& c) {
+  path.predict = [&rig, &offset, w, sep, deg, b0](double p0, double p1, Eigen::VectorXd& c) {
     const double dx = sep * (std::tan(p1 * deg) - std::tan(p0 * deg));
-    const double dn = b0 + normal - rig.mean_axis(rig.clamp_b, c, rig.axis);
+    const double dn = b0 + offset(p1) - rig.mean_axis(rig.clamp_b, c, rig.axis);
     for (int n = 0; n < rig.model.layout.num_nodes(); ++n) {
       c[x_index(n) + rig.trans] += w[n] * dx;
       c[x_index(n) + rig.axis] += w[n] * dn;
@@ -758,6 +775,7 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const bool hold = rig.options.constant_pretension;
   const bool dynamic = rig.options.rate.has_value();
   const double tol = std::max(rig.options.pretension_tolerance * W, 1e-3);
+  const double max_dn = kMaxNormalStep * std::abs(sep);
   // dT/d(normal), N/m per m: the exact tangent at the pre-tensioned state,
   // then the secant of each correction.
   double k = 0;
@@ -769,56 +787,51 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
     }
     if (!(k > 0) || !std::isfinite(k)) k = 0;
   }
-  // The state a load step starts from, to take it again.
-  struct StepStart {
-    double p = 0;
-    Eigen::VectorXd config, velocity;
-    double time = 0;
-    std::vector<double> anchors;
-  };
-  auto step_start = [&rig, &d] { return StepStart{d.p(), rig.sim->config, rig.sim->velocity, rig.sim->time, rig.anchors()}; };
-  // Retakes the load step from `s` to p (with the step's halvings).
-  auto retake = [&rig, &d](const StepStart& s, double p) {
-    rig.sim->config = s.config;
-    rig.sim->velocity = s.velocity;
-    rig.sim->time = s.time;
-    rig.set_anchors(s.anchors);
-    d.reset(s.p);
-    return d.advance_to(p);
-  };
+  std::array<double, 3> reaction = rig.reactions();  // at the current state
+  double worst = 0;                                   // largest |T − W| recorded
   // Corrects clamp B's normal place at path parameter p until T ≈ W; the
-  // load step started from `s`. Quasi-statically each correction solves
-  // from the step's solution with the anchors as they were at `s`; a
-  // dynamic step is retaken from `s`. False (with d.failure) when a
-  // correction fails even retaken with halvings.
-  auto hold_tension = [&](const StepStart& s, double p) -> bool {
-    const bool again = dynamic && s.p != p;
+  // load step started from `start` at `start_p`. False (with d.failure)
+  // when a dynamic retake fails.
+  auto hold_tension = [&](const Simulator::Snapshot& start, double start_p, double p) -> bool {
+    const bool retake = dynamic && start_p != p;
+    double dn_limit = max_dn;
     for (int c = 0;; ++c) {
-      const double t = rig.reaction(rig.axis);
+      const double t = reaction[rig.axis];
       if (std::abs(t - W) <= tol) return true;
       if (c == kMaxTensionCorrections) {
         ++r.pretension_misses;
         return true;
       }
-      double dn = k > 0 ? (W - t) / k : std::copysign(1e-3 * sep, W - t);
-      dn = std::clamp(dn, -0.02 * sep, 0.02 * sep);
+      double dn = k > 0 ? (W - t) / k : std::copysign(1e-3 * std::abs(sep), W - t);
+      dn = std::clamp(dn, -dn_limit, dn_limit);
       normal += dn;
       ++r.pretension_corrections;
-      if (again) {
-        if (!retake(s, p)) return false;
+      if (retake) {
+        rig.sim->restore(start);
+        d.reset(start_p);
+        if (!d.advance_to(p)) {
+          d.failure = "holding the pre-tension: " + d.failure;
+          return false;
+        }
       } else {
-        rig.set_anchors(s.anchors);
+        const Simulator::Snapshot solved = rig.sim->snapshot();
+        rig.set_anchors(start.anchors);
         path.predict(p, p, rig.sim->config);
         path.place(p, rig.sim->config);
         const StepStats st = rig.sim->solve_static();
         ++rig.solves;
         rig.newton += st.newton_iterations;
         if (!st.converged || !rig.sim->config.allFinite()) {
+          // Undone, and the next correction at most half as far.
           ++rig.failed;
-          if (!retake(s, p)) return false;
+          rig.sim->restore(solved);
+          normal -= dn;
+          dn_limit = 0.5 * std::abs(dn);
+          continue;
         }
       }
-      const double ks = (rig.reaction(rig.axis) - t) / dn;
+      reaction = rig.reactions();
+      const double ks = (reaction[rig.axis] - t) / dn;
       if (ks > 0 && std::isfinite(ks)) k = ks;
     }
   };
@@ -826,14 +839,20 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   r.curve.y_name = "force_N_per_m";
   std::vector<double> normal_force, normal_strain;
   auto record = [&](double p, Branch b) {
-    sample(r, rig, p, rig.reaction(rig.trans), b);
-    normal_force.push_back(rig.reaction(rig.axis));
+    sample(r, rig, p, reaction[rig.trans], b);
+    normal_force.push_back(reaction[rig.axis]);
     normal_strain.push_back(normal / sep);
+    worst = std::max(worst, std::abs(reaction[rig.axis] - W));
+  };
+  auto finish = [&] {
+    r.extra_columns.emplace_back("normal_force_N_per_m", normal_force);
+    r.extra_columns.emplace_back("normal_strain", normal_strain);
+    if (hold) r.pretension_max_deviation_N_per_m = worst;
   };
   // The pre-tension stops within 2 % past W: correct it to W first.
-  if (hold && !hold_tension(step_start(), 0.0)) {
+  if (hold && !hold_tension(rig.sim->snapshot(), 0.0, 0.0)) {
     r.complete = false;
-    r.stop_reason = "pre-tension: holding " + std::to_string(W) + " N/m failed: " + d.failure;
+    r.stop_reason = "pre-tension: " + d.failure;
     return;
   }
   add_frame(r, rig, "start", 0.0);
@@ -843,26 +862,33 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
   const double legs[4][2] = {{0, phi}, {phi, 0}, {0, -phi}, {-phi, 0}};
   // unload = false: the first loading leg only (what a fit of it needs).
   const int n_legs = rig.options.unload ? 4 : 1;
-  double p_last = 0, normal_last = 0;  // the sample before, for the extrapolation
-  auto finish = [&] {
-    r.extra_columns.emplace_back("normal_force_N_per_m", normal_force);
-    r.extra_columns.emplace_back("normal_strain", normal_strain);
-  };
+  double p_last = 0, normal_last = 0;  // the step before, for the extrapolation
   for (int leg = 0; leg < n_legs; ++leg) {
     const Branch b = (leg % 2 == 0) ? Branch::Load : Branch::Unload;
     for (int i = 1; i <= n; ++i) {
       const double p = legs[leg][0] + (legs[leg][1] - legs[leg][0]) * i / n;
       const double p0 = d.p();
+      from_p = p0;
+      to_p = p;
+      from_normal = normal;
+      std::optional<Simulator::Snapshot> start;
       if (hold) {
         // Start from the normal place extrapolated along the path.
-        const double here = normal;
-        if (p0 != p_last) normal += (normal - normal_last) / (p0 - p_last) * (p - p0);
+        if (p0 != p_last)
+          normal += std::clamp((normal - normal_last) / (p0 - p_last) * (p - p0), -max_dn, max_dn);
         p_last = p0;
-        normal_last = here;
+        normal_last = from_normal;
+        start = rig.sim->snapshot();
       }
-      const StepStart start = step_start();
       bool ok = d.advance_to(p);
-      if (ok && hold) ok = hold_tension(start, p);
+      if (ok) reaction = rig.reactions();
+      if (ok && hold) {
+        const int misses = r.pretension_misses;
+        ok = hold_tension(*start, p0, p);
+        // A miss: no trend to extrapolate from this step.
+        if (r.pretension_misses > misses) normal_last = normal;
+      }
+      to_p = from_p;  // the step is done: `normal` holds at p
       if (!ok) {
         r.complete = false;
         r.stop_reason = "shear stopped at " + std::to_string(d.p()) + " deg: " + d.failure;

@@ -201,6 +201,7 @@ struct ProtocolResult {
   // left outside the tolerance after kMaxTensionCorrections of them.
   int pretension_corrections = 0;
   int pretension_misses = 0;
+  double pretension_max_deviation_N_per_m = 0;  // largest |T − W| over the samples
 };
 
 // Progress callback: fraction of the path done (0–1) and a short message.

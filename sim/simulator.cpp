@@ -351,6 +351,25 @@ StepStats Simulator::relax_flow(int steps, double h0, double growth) {
   return total;
 }
 
+Simulator::Snapshot Simulator::snapshot() const {
+  Snapshot s{config, velocity, time, {}, h_current_, successes_at_current_};
+  if (model_.friction)
+    for (const auto& p : model_.friction->params()) s.anchors.push_back(p.anchor);
+  return s;
+}
+
+void Simulator::restore(const Snapshot& s) {
+  config = s.config;
+  velocity = s.velocity;
+  time = s.time;
+  h_current_ = s.h_current;
+  successes_at_current_ = s.successes_at_current;
+  if (model_.friction) {
+    auto& ps = model_.friction->params();
+    for (size_t i = 0; i < ps.size() && i < s.anchors.size(); ++i) ps[i].anchor = s.anchors[i];
+  }
+}
+
 StepStats Simulator::solve_static() {
   const auto t0 = Clock::now();
   refresh_yarn_contacts();

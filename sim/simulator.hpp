@@ -122,6 +122,20 @@ class Simulator {
 
   EnergyBreakdown energy();
 
+  // Everything a static solve or a time step changes: positions,
+  // velocities, time, the friction anchors and the adaptive step size's
+  // state. restore() puts a snapshot back, so a load or time step can be
+  // taken again from exactly where it started.
+  struct Snapshot {
+    Eigen::VectorXd config, velocity;
+    double time = 0;
+    std::vector<double> anchors;
+    double h_current = 0;
+    int successes_at_current = 0;
+  };
+  Snapshot snapshot() const;
+  void restore(const Snapshot& s);
+
  private:
   bool try_step(double h, StepStats& stats);
   Model& model_;

@@ -128,7 +128,7 @@ const ProtocolResult& shear_frictionless() {
   return cached("shear-off", [] { return run("garter", 6, 6, kShear, "-friction"); });
 }
 
-// Shear of garter is odd-symmetric: F(−φ) ≈ −F(φ) (measured within 3 % of
+// Shear of garter is odd-symmetric: F(−φ) ≈ −F(φ) (measured within 5.3 % of
 // the peak without friction).
 TEST(Shear, GarterIsOddSymmetric) {
   const ProtocolResult& r = shear_frictionless();
@@ -213,7 +213,34 @@ TEST(Shear, DeadWeightHoldsThePretension) {
   std::printf("  dynamic (4 × 4, 20 deg/s): |T − W| ≤ %.3f N/m, %d corrections, %d misses\n", worst_dyn,
               dyn.pretension_corrections, dyn.pretension_misses);
   EXPECT_EQ(dyn.pretension_misses, 0);
+  EXPECT_GT(dyn.pretension_corrections, 0) << "no dynamic step was retaken: the retake is not exercised";
   EXPECT_LE(worst_dyn, tol * (1 + 1e-9));
+  EXPECT_NEAR(dyn.pretension_max_deviation_N_per_m, worst_dyn, 1e-12);
+
+  // With friction (the protocol's own effects) each correction solves with
+  // the anchors of the step's start: the tension is held there too.
+  const ProtocolResult fr = run("garter", 6, 6, kShear);
+  ASSERT_TRUE(fr.complete) << fr.stop_reason;
+  const std::vector<double>& t_fr = column(fr, "normal_force_N_per_m");
+  ASSERT_EQ(t_fr.size(), fr.curve.size());
+  double worst_fr = 0;
+  for (double v : t_fr) worst_fr = std::max(worst_fr, std::abs(v - W));
+  std::printf("  friction on (6 × 6): |T − W| ≤ %.3f N/m, %d corrections, %d misses, G %.4f\n", worst_fr,
+              fr.pretension_corrections, fr.pretension_misses, kes(fr, "G"));
+  EXPECT_EQ(fr.pretension_misses, 0);
+  EXPECT_LE(worst_fr, tol * (1 + 1e-9));
+}
+
+// A dead weight of zero leaves clamp B nowhere in particular along the pull
+// of a slack knit: refused, naming the key.
+TEST(ProtocolErrors, ZeroDeadWeightIsRefused) {
+  ProtocolOptions o;
+  set_protocol_option(o, "protocol=shear");
+  set_protocol_option(o, "pretension_N_per_m=0");
+  const std::string why = o.validate();
+  EXPECT_NE(why.find("pretension_N_per_m"), std::string::npos) << why;
+  set_protocol_option(o, "constant_pretension=false");
+  EXPECT_EQ(o.validate(), "");
 }
 
 // unload = false runs shear and bending's first leg only (0 → +max, what a
