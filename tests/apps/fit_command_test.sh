@@ -1,12 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end checks of `knitcal fit`: exit codes, messages and no output on
 # bad input.
-set -u
 KNITCAL=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; else echo "ok: $1"; fi; }
+source "$(dirname "$0")/check.sh"
 
 printf 'strain,force_N_per_m\n0.05,0.5\n0.1,1.0\n0.15,1.5\n0.2,2.0\n' >"$tmp/course.csv"
 # The acrylic garter's geometry on 3 × 3 loops.

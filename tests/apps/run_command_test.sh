@@ -1,11 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end checks of `knitcal run`: outputs, exit codes and bad input.
-set -u
 KNITCAL=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; else echo "ok: $1"; fi; }
+source "$(dirname "$0")/check.sh"
 
 "$KNITCAL" run tensile --courses 4 --wales 4 --effects=-friction --set max_force_N_per_m=1 --set load_steps=4 \
   -o "$tmp/t.h5" --csv "$tmp/t.csv" --json >"$tmp/t.json" 2>"$tmp/err"; rc=$?

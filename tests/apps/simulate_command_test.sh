@@ -1,11 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end checks of `knitcal simulate` and `knitcal bench step`.
-set -u
 KNITCAL=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; else echo "ok: $1"; fi; }
+source "$(dirname "$0")/check.sh"
 
 "$KNITCAL" simulate --scene hang --courses 4 --wales 4 --duration 0.01 --frame-every 5 --json -o "$tmp/h.h5" >"$tmp/h.json"; rc=$?
 check "hang exits 0" "[ $rc -eq 0 ]"

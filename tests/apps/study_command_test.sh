@@ -1,12 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end checks of `knitcal study`: each study runs with its defaults
 # (--quick), writes its table, and refuses bad flags with no output.
-set -u
 KNITCAL=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; else echo "ok: $1"; fi; }
+source "$(dirname "$0")/check.sh"
 
 for study in accuracy effects stability; do
   "$KNITCAL" study "$study" --quick -o "$tmp/$study" >"$tmp/out" 2>"$tmp/err"; rc=$?

@@ -1,12 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end checks of `knitcal swatch`: output file, JSON summary, bad input.
-set -u
 KNITCAL=$1
 DATA=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAIL: $1"; fail=1; else echo "ok: $1"; fi; }
+source "$(dirname "$0")/check.sh"
 
 "$KNITCAL" swatch --pattern garter --courses 6 --wales 5 --preset sweater --json -o "$tmp/s.h5" >"$tmp/out.json"
 check "exit 0 and file written" "[ -s '$tmp/s.h5' ] && [ ! -e '$tmp/s.h5.tmp' ]"
