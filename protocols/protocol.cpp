@@ -84,13 +84,7 @@ struct Rig {
       weight[n] = std::clamp((mount[x_index(n) + axis] - a0) / gauge, 0.0, 1.0);
   }
 
-  // Friction anchors (to restore a state exactly).
-  std::vector<double> anchors() const {
-    std::vector<double> a;
-    if (model.friction)
-      for (const auto& p : model.friction->params()) a.push_back(p.anchor);
-    return a;
-  }
+  // Puts the friction anchors back (those of a Simulator::Snapshot).
   void set_anchors(const std::vector<double>& a) {
     if (!model.friction) return;
     auto& ps = model.friction->params();
