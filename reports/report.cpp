@@ -464,6 +464,16 @@ void run_status(Builder& b) {
   if (auto n = rf.attr_number("/", "load_steps")) rows.push_back({"load steps", num(*n, 8)});
   if (auto n = rf.attr_number("/", "newton_iterations")) rows.push_back({"Newton iterations", num(*n, 8)});
   if (auto w = rf.attr_number("/", "wall_time")) rows.push_back({"wall time", num(*w, 3) + " s"});
+  // Shear under a dead weight: how well the pre-tension was held.
+  if (auto d = rf.attr_number("/curve", "pretension_max_deviation")) {
+    const double misses = rf.attr_number("/curve", "pretension_misses").value_or(0);
+    rows.push_back({"pre-tension held", "within " + num(*d, 3) + " N/m; " +
+                                            num(rf.attr_number("/curve", "pretension_corrections").value_or(0), 8) +
+                                            " corrections; " + num(misses, 8) +
+                                            (misses == 1 ? " load step" : " load steps") + " outside the tolerance"});
+  }
+  if (auto g = rf.attr_number("/", "bend_gauge_m_effective"))
+    rows.push_back({"free length bent", num(1e3 * *g, 3) + " mm"});
   if (rows.empty()) return;
   b.md << "## Run\n\n| | |\n|---|---|\n";
   for (const auto& [k, v] : rows) b.md << "| " << k << " | " << cell(v) << " |\n";

@@ -171,6 +171,11 @@ inline void write_protocol(const std::string& path, SyntheticProtocol kind) {
   f.attr("/curve", "y_name", std::string("force_N_per_m"));
   f.attr("/curve", "complete", static_cast<std::int64_t>(1));
   f.attr("/curve", "stop_reason", std::string());
+  if (kind == SyntheticProtocol::Shear) {
+    f.attr("/curve", "pretension_corrections", static_cast<std::int64_t>(12));
+    f.attr("/curve", "pretension_misses", static_cast<std::int64_t>(1));
+    f.attr("/curve", "pretension_max_deviation", 0.25, "N/m");
+  }
   if (rib) {
     // Per-sample term energies, one term gaining in each regime: wrapping
     // on [0, 0.3] (+0.6 µJ), bending on [0.3, 0.6] (+0.9 µJ), stretch past

@@ -116,6 +116,9 @@ TEST(Report, ShearCycle) {
   expect_figures(s, {"curve.png"});
   const std::string md = read(s.dir + "/report.md");
   EXPECT_NE(md.find("| 2HG5 |"), std::string::npos);
+  EXPECT_NE(md.find("| pre-tension held | within 0.25 N/m; 12 corrections; 1 load step outside the tolerance |"),
+            std::string::npos)
+      << md;
   testing::keep(s.dir, "shear");
 }
 
