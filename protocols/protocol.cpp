@@ -84,12 +84,7 @@ struct Rig {
       weight[n] = std::clamp((mount[x_index(n) + axis] - a0) / gauge, 0.0, 1.0);
   }
 
-  // Puts the friction anchors back (those of a Simulator::Snapshot).
-  void set_anchors(const std::vector<double>& a) {
-    if (!model.friction) return;
-    auto& ps = model.friction->params();
-    for (size_t i = 0; i < ps.size(); ++i) ps[i].anchor = a[i];
-  }
+
 
   // Lets a clamp go (its prescribed DoFs become free, the swatch at rest),
   // settles the swatch statically and grips the clamp again where it came
@@ -809,7 +804,7 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
         }
       } else {
         const Simulator::Snapshot solved = rig.sim->snapshot();
-        rig.set_anchors(start.anchors);
+        rig.sim->set_anchors(start.anchors);
         path.predict(p, p, rig.sim->config);
         path.place(p, rig.sim->config);
         const StepStats st = rig.sim->solve_static();

@@ -221,9 +221,7 @@ bool Simulator::try_step(double h, StepStats& stats) {
   }
   config += clamp_increment;
 
-  std::vector<double> anchors_before;
-  if (model_.friction)
-    for (const auto& p : model_.friction->params()) anchors_before.push_back(p.anchor);
+  const std::vector<double> anchors_before = anchors();
 
   Eigen::VectorXd q = q_n + h * v_n;  // predictor start
   const Eigen::VectorXd q_pred = q_n + h * v_n;
@@ -239,10 +237,7 @@ bool Simulator::try_step(double h, StepStats& stats) {
     stats.solve_s += r.solve_s;
     if (!r.converged) {
       config = config_start;
-      if (model_.friction) {
-        auto& ps = model_.friction->params();
-        for (size_t i = 0; i < ps.size(); ++i) ps[i].anchor = anchors_before[i];
-      }
+      set_anchors(anchors_before);
       return false;
     }
     layout.scatter(q, config);
@@ -351,11 +346,21 @@ StepStats Simulator::relax_flow(int steps, double h0, double growth) {
   return total;
 }
 
-Simulator::Snapshot Simulator::snapshot() const {
-  Snapshot s{config, velocity, time, {}, h_current_, successes_at_current_};
+std::vector<double> Simulator::anchors() const {
+  std::vector<double> a;
   if (model_.friction)
-    for (const auto& p : model_.friction->params()) s.anchors.push_back(p.anchor);
-  return s;
+    for (const auto& p : model_.friction->params()) a.push_back(p.anchor);
+  return a;
+}
+
+void Simulator::set_anchors(const std::vector<double>& anchors) {
+  if (!model_.friction) return;
+  auto& ps = model_.friction->params();
+  for (size_t i = 0; i < ps.size() && i < anchors.size(); ++i) ps[i].anchor = anchors[i];
+}
+
+Simulator::Snapshot Simulator::snapshot() const {
+  return Snapshot{config, velocity, time, anchors(), h_current_, successes_at_current_};
 }
 
 void Simulator::restore(const Snapshot& s) {
@@ -364,10 +369,7 @@ void Simulator::restore(const Snapshot& s) {
   time = s.time;
   h_current_ = s.h_current;
   successes_at_current_ = s.successes_at_current;
-  if (model_.friction) {
-    auto& ps = model_.friction->params();
-    for (size_t i = 0; i < ps.size() && i < s.anchors.size(); ++i) ps[i].anchor = s.anchors[i];
-  }
+  set_anchors(s.anchors);
 }
 
 StepStats Simulator::solve_static() {
@@ -376,9 +378,7 @@ StepStats Simulator::solve_static() {
   StepStats stats;
   const DofLayout& layout = model_.layout;
   const Eigen::VectorXd config_start = config;
-  std::vector<double> anchors_before;
-  if (model_.friction)
-    for (const auto& p : model_.friction->params()) anchors_before.push_back(p.anchor);
+  const std::vector<double> anchors_before = anchors();
   Eigen::VectorXd q = layout.gather(config);
   const std::vector<double> normal =
       model_.friction ? normal_compression(model_, config) : std::vector<double>();
@@ -398,10 +398,7 @@ StepStats Simulator::solve_static() {
     stats.converged = r.converged;
     if (!r.converged) {
       config = config_start;
-      if (model_.friction) {
-        auto& ps = model_.friction->params();
-        for (size_t i = 0; i < ps.size(); ++i) ps[i].anchor = anchors_before[i];
-      }
+      set_anchors(anchors_before);
       stats.wall_s = seconds_since(t0);
       return stats;
     }

@@ -135,6 +135,9 @@ class Simulator {
   };
   Snapshot snapshot() const;
   void restore(const Snapshot& s);
+  // The friction anchors alone (empty without friction), in params() order.
+  std::vector<double> anchors() const;
+  void set_anchors(const std::vector<double>& anchors);
 
  private:
   bool try_step(double h, StepStats& stats);
