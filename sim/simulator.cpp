@@ -387,16 +387,40 @@ StepStats Simulator::solve_static() {
   nopt.max_expansions = options_.static_expansions;
   nopt.single_step = false;
   const SlipRadiiScope consistent(model_, options_, normal);
-  for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
+  auto newton = [&](Eigen::VectorXd& q_io, const NewtonOptions& o) {
     StaticObjective phi(assembler_, layout, config, true);
-    const NewtonResult r = newton_minimize(phi, q, nopt, solver_);
+    const NewtonResult r = newton_minimize(phi, q_io, o, solver_);
     stats.newton_iterations += r.iterations;
     stats.line_search_steps += r.line_search_steps;
     stats.residual = r.residual;
     stats.assembly_s += r.assembly_s;
     stats.solve_s += r.solve_s;
     stats.converged = r.converged;
-    if (!r.converged) {
+    return r.converged;
+  };
+  // The guide's state (the normal compression above is still the warm
+  // start's); where it does not converge, the warm start as usual.
+  bool guided = false;
+  if (const int g = follow_ ? follow_->find(layout, config, guide_cursor_) : -1; g >= 0) {
+    Eigen::VectorXd start = follow_->config(g);
+    for (int i = 0; i < layout.full_size(); ++i)
+      if (layout.kind(i) == DofKind::Prescribed) start[i] = config[i];
+    Eigen::VectorXd qg = layout.gather(start);
+    NewtonOptions og = nopt;
+    og.max_iterations = std::min(nopt.max_iterations, SolveGuide::kGuidedIterations);
+    ++guided_solves_;
+    if (newton(qg, og)) {
+      q = std::move(qg);
+      guide_cursor_ = g;
+      guided = true;
+    } else {
+      ++guide_fallbacks_;
+      config = config_start;
+    }
+  }
+  for (int pass = 0; pass < options_.anchor_iterations; ++pass) {
+    const bool converged = (pass == 0 && guided) || newton(q, nopt);
+    if (!converged) {
       config = config_start;
       set_anchors(anchors_before);
       stats.wall_s = seconds_since(t0);
@@ -409,8 +433,15 @@ StepStats Simulator::solve_static() {
     // A consistent solve's projection only records the slip it solved for.
     if (consistent.active() || u.max_change <= options_.anchor_tolerance) break;
   }
+  if (record_) record_->record(layout, config);
   stats.wall_s = seconds_since(t0);
   return stats;
+}
+
+void Simulator::set_guide(const SolveGuide* follow, SolveGuide* record) {
+  follow_ = follow;
+  record_ = record;
+  guide_cursor_ = 0;
 }
 
 }  // namespace knitcal

@@ -22,6 +22,7 @@
 #include "sim/linear_solver.hpp"
 #include "sim/model.hpp"
 #include "sim/newton.hpp"
+#include "sim/solve_guide.hpp"
 
 namespace knitcal {
 
@@ -105,6 +106,15 @@ class Simulator {
   // a smaller load step.
   StepStats solve_static();
 
+  // Static solves append each equilibrium they reach to `record` and start
+  // Newton from `follow`'s nearest recorded state (sim/solve_guide.hpp);
+  // either may be null (the default: neither). Both must outlive the
+  // solves. The counts say how many solves started from the guide and how
+  // many of those fell back to their own warm start.
+  void set_guide(const SolveGuide* follow, SolveGuide* record);
+  int guided_solves() const { return guided_solves_; }
+  int guide_fallbacks() const { return guide_fallbacks_; }
+
   // Relaxes along a continuous path towards a local minimum of V: `steps`
   // backward-Euler steps from rest, the velocity zeroed after each, so that
   // each step minimises V(q) + ‖q − q_n‖²_M / (2h²): an implicit gradient
@@ -147,6 +157,10 @@ class Simulator {
   LinearSolver solver_;
   double h_current_;
   int successes_at_current_ = 0;
+  const SolveGuide* follow_ = nullptr;
+  SolveGuide* record_ = nullptr;
+  int guide_cursor_ = 0;  // the last followed state
+  int guided_solves_ = 0, guide_fallbacks_ = 0;
 };
 
 // A characteristic force of the model (N): the larger of one loop's bending

@@ -1,0 +1,62 @@
+#include "sim/solve_guide.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace knitcal {
+
+namespace {
+
+constexpr int kWindow = 64;          // states searched past the last one used
+constexpr double kExactMatch = 1e-9;  // m (or m of arc): "the same placement"
+
+std::uint64_t prescribed_set(const DofLayout& layout) {
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the prescribed indices
+  for (int i = 0; i < layout.full_size(); ++i)
+    if (layout.kind(i) == DofKind::Prescribed) {
+      h ^= static_cast<std::uint64_t>(i);
+      h *= 1099511628211ull;
+    }
+  return h;
+}
+
+// Largest difference of a prescribed entry between two configurations.
+double prescribed_distance(const DofLayout& layout, const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  double d = 0;
+  for (int i = 0; i < layout.full_size(); ++i)
+    if (layout.kind(i) == DofKind::Prescribed) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+
+}  // namespace
+
+void SolveGuide::record(const DofLayout& layout, const Eigen::VectorXd& config) {
+  State s{config, prescribed_set(layout), std::numeric_limits<double>::infinity()};
+  for (auto it = states_.rbegin(); it != states_.rend(); ++it)
+    if (it->prescribed_set == s.prescribed_set) {
+      s.step = prescribed_distance(layout, config, it->config);
+      break;
+    }
+  states_.push_back(std::move(s));
+}
+
+int SolveGuide::find(const DofLayout& layout, const Eigen::VectorXd& config, int from) const {
+  const std::uint64_t set = prescribed_set(layout);
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  const int end = std::min(size(), std::max(from, 0) + kWindow);
+  for (int i = std::max(from, 0); i < end; ++i) {
+    const State& s = states_[static_cast<size_t>(i)];
+    if (s.prescribed_set != set || s.config.size() != config.size()) continue;
+    const double d = prescribed_distance(layout, s.config, config);
+    const double allowed = std::isfinite(s.step) ? std::max(0.5 * s.step, kExactMatch) : kExactMatch;
+    if (d <= allowed && d < best_d) {
+      best = i;
+      best_d = d;
+    }
+  }
+  return best;
+}
+
+}  // namespace knitcal
