@@ -1210,7 +1210,8 @@ SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material
 }
 
 ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material, const Effects& effects,
-                            const ProtocolOptions& options, const ProtocolProgress& progress_fn) {
+                            const ProtocolOptions& options, const ProtocolProgress& progress_fn,
+                            ProtocolGuide guide) {
   const auto t0 = Clock::now();
   if (const std::string problem = options.validate(); !problem.empty())
     throw ConfigError("protocol", problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
@@ -1300,6 +1301,7 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   progress(0.0, options.compensate ? "rest-shape compensation" : "mounting");
   r.spec = protocol_swatch_spec(spec_in, material, options);
   auto rig = make_rig(r.spec, material, effects, options);
+  rig->sim->set_guide(guide.follow, guide.record);
   // The swing's reference is the hanging state, and clamp B carries the
   // swatch's weight: no zero-force search.
   const double mount_tolerance = options.kind == ProtocolKind::Swing ? std::numeric_limits<double>::infinity()
@@ -1328,6 +1330,8 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   }
   r.newton_iterations = rig->newton;
   r.failed_solves = rig->failed;
+  r.guided_solves = rig->sim->guided_solves();
+  r.guide_fallbacks = rig->sim->guide_fallbacks();
   if (r.curve.size() >= 3) {
     try {
       if (options.kind == ProtocolKind::Tensile) r.kes = tensile_figures(r.curve, options.kes);

@@ -21,6 +21,7 @@
 #include "protocols/regimes.hpp"
 #include "sim/effects.hpp"
 #include "sim/material.hpp"
+#include "sim/solve_guide.hpp"
 #include "sim/simulator.hpp"
 #include "sim/swatch_spec.hpp"
 
@@ -202,6 +203,10 @@ struct ProtocolResult {
   int pretension_corrections = 0;
   int pretension_misses = 0;
   double pretension_max_deviation_N_per_m = 0;  // largest |T − W| over the samples
+  // With a guide to follow: static solves started from it, and those of
+  // them that fell back to their own warm start.
+  int guided_solves = 0;
+  int guide_fallbacks = 0;
 };
 
 // Progress callback: fraction of the path done (0–1) and a short message.
@@ -238,8 +243,15 @@ bool protocol_stop_requested();
 // Runs the protocol. Throws InputError for an impossible protocol on this
 // swatch, NumericalError when the first solve fails. A run that cannot reach
 // its target returns complete = false with the partial curve.
+// `guide`: the run's static solves are recorded into guide.record and start
+// from guide.follow's states (sim/solve_guide.hpp); both may be null.
+struct ProtocolGuide {
+  const SolveGuide* follow = nullptr;
+  SolveGuide* record = nullptr;
+};
 ProtocolResult run_protocol(const SwatchSpec& spec, const Material& material, const Effects& effects,
-                            const ProtocolOptions& options, const ProtocolProgress& progress = {});
+                            const ProtocolOptions& options, const ProtocolProgress& progress = {},
+                            ProtocolGuide guide = {});
 
 // Writes a result file (format "knitcal", kind "protocol"): the model groups
 // (swatch_io), /curve {x, y, branch} with attributes x_name, y_name,

@@ -85,6 +85,60 @@ void compare(const std::string& direction, double mount_tolerance) {
 // compression, where central differences jump).
 TEST(Sensitivity, AgreesWithCentralDifferencesOnASmoothCase) { compare("course", 1e-8); }
 
+// Guided differences (sim/solve_guide.hpp): runs at perturbed parameters
+// whose static solves start from the centre run's equilibria follow the
+// centre's branch. On the wale pull, where plain central differences jump
+// between equilibria (above), guided ones agree with the implicit-function
+// derivative at the centre; every perturbed solve starts from the guide,
+// none falls back, and they take a fraction of the Newton iterations.
+TEST(Sensitivity, GuidedDifferencesFollowTheCentresBranch) {
+  const SwatchSpec spec = preset_swatch("sweater", "garter", 4, 4);
+  Material base = preset("sweater").material;
+  base.youngs_modulus_Pa = 1e6;
+  ProtocolOptions o = options("wale", 1e-8);
+  o.sensitivities = {"bending", "wrapping"};
+  SolveGuide guide;
+  const ProtocolResult r = run_protocol(spec, base, frictionless(), o, {}, ProtocolGuide{nullptr, &guide});
+  ASSERT_GE(r.curve.size(), 4u);
+  ASSERT_GT(guide.size(), 0);
+  EXPECT_EQ(r.guided_solves, 0);
+  const ProtocolOptions plain = options("wale", 1e-8);
+  const double h = 1e-3;  // in ln θ
+  for (size_t k = 0; k < 2; ++k) {
+    const Family& f = kFamilies[k];
+    double worst[2] = {0, 0};
+    int newton[2] = {0, 0};
+    for (int guided = 0; guided < 2; ++guided) {
+      Material up = base, down = base;
+      up.*(f.field) *= std::exp(h);
+      down.*(f.field) *= std::exp(-h);
+      const ProtocolGuide g{guided ? &guide : nullptr, nullptr};
+      const ProtocolResult a = run_protocol(spec, up, frictionless(), plain, {}, g);
+      const ProtocolResult b = run_protocol(spec, down, frictionless(), plain, {}, g);
+      ASSERT_EQ(a.curve.size(), r.curve.size());
+      ASSERT_EQ(b.curve.size(), r.curve.size());
+      newton[guided] = a.newton_iterations + b.newton_iterations;
+      if (guided) {
+        EXPECT_GT(a.guided_solves, 0);
+        EXPECT_EQ(a.guide_fallbacks, 0);
+        EXPECT_EQ(b.guide_fallbacks, 0);
+      }
+      double scale = 0;
+      for (double v : r.sensitivity[k].second) scale = std::max(scale, std::abs(v));
+      ASSERT_GT(scale, 0);
+      for (size_t i = 0; i < r.curve.size(); ++i) {
+        const double fd = (a.curve.y[i] - b.curve.y[i]) / (2 * h);
+        worst[guided] = std::max(worst[guided], std::abs(r.sensitivity[k].second[i] - fd) / scale);
+      }
+    }
+    std::printf("  wale, d y / d ln %s: worst relative disagreement with the analytic derivative %.2e plain, "
+                "%.2e guided; Newton iterations of the two perturbed runs %d plain, %d guided\n",
+                f.name, worst[0], worst[1], newton[0], newton[1]);
+    EXPECT_LE(worst[1], 1e-3) << f.name;
+    EXPECT_LE(5 * newton[1], 3 * newton[0]) << f.name;  // measured 232 against 737, 394 against 779
+  }
+}
+
 // Where the zero-force search stops short of its tolerance (a force that
 // jumps across zero, here a tolerance out of round-off's reach) the gauge
 // has no derivative: the run says so instead of returning a wrong one.
