@@ -425,7 +425,7 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     if (!fn->is_table()) throw ConfigError(source, "fit", render(*fn), "must be a table");
     TableReader r(*fn->as_table(), source, "fit");
     r.reject_unknown({"loss", "loss_scale", "max_iterations", "jacobian", "lm_damping", "tolerance", "fd_step",
-                     "threads", "edm_tolerance", "covariance_jacobian"});
+                     "threads", "edm_tolerance", "covariance_jacobian", "guided_differences"});
     FitOptions& o = pb.options;
     o.loss = r.string("loss").value_or("none");
     if (o.loss != "none" && o.loss != "huber" && o.loss != "cauchy")
@@ -448,6 +448,10 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     if (!(o.tolerance > 0 && o.tolerance < 1)) r.fail("tolerance", format_double(o.tolerance), "must be in (0, 1)");
     o.fd_step = r.number("fd_step").value_or(1e-2);
     if (!(o.fd_step > 0 && o.fd_step <= 0.5)) r.fail("fd_step", format_double(o.fd_step), "must be in (0, 0.5]");
+    if (const toml::node* gn = r.node("guided_differences")) {
+      if (!gn->is_boolean()) r.fail("guided_differences", render(*gn), "must be true or false");
+      o.guided_differences = gn->as_boolean()->get();
+    }
     o.threads = static_cast<int>(r.integer("threads").value_or(2));
     if (o.threads < 1 || o.threads > 256) r.fail("threads", std::to_string(o.threads), "must be in [1, 256]");
     o.edm_tolerance = r.number("edm_tolerance").value_or(1e-2);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -153,17 +154,24 @@ struct TargetRun {
   bool failed = false;
   std::string failure;
   std::vector<std::vector<double>> dy;  // per requested family: d y / d ln θ at the target's x
+  std::shared_ptr<const SolveGuide> guide;  // the run's static solves, when recorded
+  int guided_solves = 0, guide_fallbacks = 0;
 };
 
 TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& m,
-                     const std::vector<std::string>& families = {}) {
+                     const std::vector<std::string>& families = {}, const SolveGuide* follow = nullptr,
+                     bool record = false) {
   TargetRun out;
   Curve c;
   std::vector<std::vector<double>> columns;
+  auto recorded = record ? std::make_shared<SolveGuide>() : nullptr;
   try {
     ProtocolOptions options = t.protocol;
     options.sensitivities = families;
-    const ProtocolResult r = run_protocol(pb.swatch, m, t.effects, options);
+    const ProtocolResult r = run_protocol(pb.swatch, m, t.effects, options, {}, ProtocolGuide{follow, recorded.get()});
+    out.guided_solves = r.guided_solves;
+    out.guide_fallbacks = r.guide_fallbacks;
+    out.guide = recorded;
     if (t.data == CurveData::Recovery) {
       if (r.release) c = r.release->recovery;
     } else {
@@ -209,29 +217,62 @@ TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& 
 // Runs jobs (material, target) on `threads` threads. With more than one
 // thread every run is kept to one OpenMP thread: two runs side by side use
 // the two cores better than one run's parallel assembly (small swatches
-// assemble serially anyway).
+// assemble serially anyway). A job with `after` ≥ 0 waits for that job of
+// the same batch and follows the guide it recorded (guided differences: a
+// perturbed run starts once its own target's centre is done, while the
+// other thread goes on with other targets).
 struct Job {
   Material material;
   int target = 0;
   std::vector<std::string> families;  // analytic sensitivities wanted
+  std::shared_ptr<const SolveGuide> follow;  // start the static solves from this run's (may be null)
+  bool record = false;                       // record this run's static solves (TargetRun::guide)
+  int after = -1;                            // follow this job's recorded guide once it is done
 };
 
 std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<Job>& jobs, int threads,
                                std::atomic<int>& counter) {
   std::vector<TargetRun> out(jobs.size());
-  std::atomic<size_t> next{0};
+  std::vector<char> started(jobs.size(), 0), done(jobs.size(), 0);
+  std::mutex mutex;
+  std::condition_variable finished;
   std::exception_ptr error;
-  std::mutex error_mutex;
+  // Under the lock: the first job not started whose prerequisite is done;
+  // −1 when every job has started, −2 when the rest wait for running ones.
+  auto next_job = [&]() -> long {
+    bool waiting = false;
+    for (size_t i = 0; i < jobs.size(); ++i) {
+      if (started[i]) continue;
+      const int a = jobs[i].after;
+      if (a < 0 || done[static_cast<size_t>(a)]) return static_cast<long>(i);
+      waiting = true;
+    }
+    return waiting ? -2 : -1;
+  };
   auto worker = [&](bool limit_omp) {
     if (limit_omp) omp_set_num_threads(1);
-    for (size_t i; (i = next++) < jobs.size();) {
+    std::unique_lock<std::mutex> lock(mutex);
+    while (true) {
+      long i;
+      while ((i = next_job()) == -2) finished.wait(lock);
+      if (i < 0) return;
+      started[i] = 1;
+      Job job = jobs[i];
+      if (job.after >= 0) job.follow = out[job.after].guide;
+      lock.unlock();
+      TargetRun run;
+      std::exception_ptr failure;
       try {
-        out[i] = run_target(pb, pb.targets[jobs[i].target], jobs[i].material, jobs[i].families);
+        run = run_target(pb, pb.targets[job.target], job.material, job.families, job.follow.get(), job.record);
         ++counter;
       } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
+        failure = std::current_exception();
       }
+      lock.lock();
+      out[i] = std::move(run);
+      if (failure && !error) error = failure;
+      done[i] = 1;
+      finished.notify_all();
     }
   };
   const int n = std::max(1, std::min<int>(threads, static_cast<int>(jobs.size())));
@@ -280,6 +321,10 @@ class Evaluator {
     return true;
   }
   int simulations() const { return simulations_; }
+  // Perturbed runs' static solves started from a centre run's states, and
+  // those that fell back to their own warm start (guided_differences).
+  int guided_solves() const { return guided_solves_; }
+  int guide_fallbacks() const { return guide_fallbacks_; }
 
   struct Entry {
     std::vector<double> theta;
@@ -295,6 +340,9 @@ class Evaluator {
     // roughness was measured (zero elsewhere), so that it can be taken again
     // over the rows that keep their central differences (refine_with_analytic).
     Eigen::MatrixXd gap;
+    // Per target: the centre run's static solves (guided_differences), null
+    // where not recorded or the run failed.
+    std::vector<std::shared_ptr<const SolveGuide>> guides;
     // Rows whose block refine_with_analytic replaced.
     Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic> analytic_rows;
     // A run at θ itself failed (TargetRun::failed): "target NAME: why" for
@@ -353,6 +401,9 @@ class Evaluator {
     std::shared_ptr<Entry> e = find(theta);
     std::vector<TargetRun> runs;
     if (!jobs.empty() && e && e->J.rows() == m_ && e->r.size() == m_) {
+      // From the centre's own equilibria, so that the run retraces them.
+      for (Job& job : jobs)
+        if (static_cast<size_t>(job.target) < e->guides.size()) job.follow = e->guides[job.target];
       try {
         runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
       } catch (const std::exception& ex) {
@@ -454,6 +505,10 @@ class Evaluator {
     }
     // Jobs: every target at the centre; at the perturbed points only the
     // targets the parameter enters (-1: skipped, an exactly zero column).
+    // With guided_differences the centre runs record their static solves
+    // and each perturbed run follows its target's centre: the one in this
+    // batch (after) or the cached entry's.
+    const bool guided = pb_.options.guided_differences;
     std::vector<Job> jobs;
     std::vector<int> job_of(points.size() * T, -1);
     for (size_t k = 0; k < points.size(); ++k) {
@@ -463,10 +518,24 @@ class Evaluator {
       for (int t = 0; t < T; ++t) {
         if (!centre && !parameter_affects(pb_.targets[t], pb_.parameters[j].id)) continue;
         job_of[k * T + t] = static_cast<int>(jobs.size());
-        jobs.push_back(Job{m, t, {}});
+        Job job{m, t, {}, nullptr, centre && guided};
+        if (guided && !centre) {
+          if (need_r) job.after = job_of[t];
+          else if (static_cast<size_t>(t) < e->guides.size()) job.follow = e->guides[t];
+        }
+        jobs.push_back(std::move(job));
       }
     }
     const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
+    if (need_r && guided) {
+      e->guides.clear();
+      for (int t = 0; t < T; ++t) e->guides.push_back(runs[job_of[t]].guide);
+    }
+    for (size_t i = 0; i < jobs.size(); ++i)
+      if (jobs[i].after >= 0 || jobs[i].follow) {
+        guided_solves_ += runs[i].guided_solves;
+        guide_fallbacks_ += runs[i].guide_fallbacks;
+      }
     // Residuals of target t at point k into r (zero change when skipped).
     auto fill = [&](size_t k, int t, Eigen::VectorXd& r) {
       const TargetSpec& ts = pb_.targets[t];
@@ -654,6 +723,7 @@ class Evaluator {
   std::vector<int> offset_;
   std::deque<std::shared_ptr<Entry>> cache_;
   std::atomic<int> simulations_{0};
+  int guided_solves_ = 0, guide_fallbacks_ = 0;
 };
 
 // One residual (one target sample) as a Ceres block over every parameter
@@ -1189,6 +1259,8 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   }
 
   res.simulations = state.simulations0 + ev.simulations();
+  res.guided_solves = ev.guided_solves();
+  res.guide_fallbacks = ev.guide_fallbacks();
   for (int j = 0; j < p; ++j) {
     const ParameterSpec& ps = pb.parameters[j];
     res.names.push_back(ps.name);

@@ -42,7 +42,9 @@
 //                   from taking the step), edm_tolerance (1e-2; 0: off),
 //                   covariance_jacobian = "auto" | "fit" (with central
 //                   differences: analytic sensitivities for the covariance
-//                   where the targets admit them, or the fit's own Jacobian)
+//                   where the targets admit them, or the fit's own Jacobian),
+//                   guided_differences = false | true (perturbed runs start
+//                   from the centre run's equilibria: FitOptions)
 #include <functional>
 #include <limits>
 #include <optional>
@@ -120,6 +122,13 @@ struct FitOptions {
   // parameter θ the step is 0.1 · fd_step · max(1, |θ|) (absolute below
   // |θ| = 1, relative above).
   double fd_step = 1e-2;
+  // true: central differences start each perturbed run's static solves
+  // from the centre run's equilibria (sim/solve_guide.hpp): derivatives
+  // along the centre's equilibrium branch, in a fraction of the Newton
+  // iterations, but blind to the jumps between branches that the centre
+  // runs themselves make (fit/README.md, "Guided differences"). false: each
+  // perturbed run finds its own way from the layout.
+  bool guided_differences = false;
   int threads = 2;             // concurrent protocol runs
 };
 
@@ -189,6 +198,10 @@ struct FitResult {
   double edm = std::numeric_limits<double>::quiet_NaN();  // at the best point (FitOptions::edm_tolerance)
   double cost = 0;
   int simulations = 0;
+  // Static solves of the perturbed runs started from a centre run's states
+  // (FitOptions::guided_differences), and those that fell back to their own
+  // warm start; counted by this invocation only (not checkpointed).
+  int guided_solves = 0, guide_fallbacks = 0;
   double wall_s = 0;
   double residual_sigma = 0;   // √(2 cost / (m − p)): the residual scale the covariance uses
   bool resumed = false;

@@ -53,6 +53,9 @@ void write_fit_result(const std::string& path, const FitProblem& pb, const FitRe
   f.attr("/fit", "edm", r.edm);
   f.attr("/fit", "residual_sigma", r.residual_sigma);
   f.attr("/fit", "simulations", static_cast<std::int64_t>(r.simulations));
+  f.attr("/fit", "guided_solves", static_cast<std::int64_t>(r.guided_solves));
+  f.attr("/fit", "guide_fallbacks", static_cast<std::int64_t>(r.guide_fallbacks));
+  f.attr("/fit", "guided_differences", static_cast<std::int64_t>(pb.options.guided_differences ? 1 : 0));
   f.attr("/fit", "wall_s", r.wall_s, "s");
   f.attr("/fit", "jacobian", pb.options.jacobian);
   f.attr("/fit", "loss", pb.options.loss);
@@ -156,6 +159,7 @@ std::string fit_json(const FitResult& r) {
   for (size_t k = 0; k < r.notes.size(); ++k) o << (k ? ", " : "") << json_string(r.notes[k]);
   o << "], \"cost\": " << json_number(r.cost) << ", \"edm\": " << json_number(r.edm) << ", \"iterations\": "
     << (r.history.empty() ? 0 : r.history.back().iteration) << ", \"simulations\": " << r.simulations
+    << ", \"guided_solves\": " << r.guided_solves << ", \"guide_fallbacks\": " << r.guide_fallbacks
     << ", \"wall_s\": " << json_number(r.wall_s) << ", \"resumed\": " << (r.resumed ? "true" : "false") << "}";
   return o.str();
 }

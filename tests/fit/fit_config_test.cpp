@@ -298,6 +298,10 @@ TEST_F(FitConfig, FitOptions) {
             "fit");
   expect_error(base(kb(), target("good.csv"), "[fit]\ncovariance_jacobian = \"analytic\"\n"),
                "fit.covariance_jacobian", {"analytic", "auto"});
+  EXPECT_FALSE(ok.options.guided_differences);
+  EXPECT_TRUE(load(base(kb(), target("good.csv"), "[fit]\nguided_differences = true\n")).options.guided_differences);
+  expect_error(base(kb(), target("good.csv"), "[fit]\nguided_differences = \"yes\"\n"), "fit.guided_differences",
+               {"yes", "true or false"});
 }
 
 // The EDM of a linear least-squares problem r(θ) = J θ − y is exact: the

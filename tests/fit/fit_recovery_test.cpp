@@ -161,19 +161,25 @@ TEST(FitRecovery, DampingFromTwoRates) {
 // μ from the loading branch of a strain-controlled friction cycle
 // (data/fits/recovery_friction.toml), started 3× below and 3× above the
 // truth 0.3: within 0.03, with a std that covers the error (3σ) or is flagged
-// as rough.
+// as rough; with plain and with guided differences (the perturbed runs
+// started from the centre's equilibria, with friction's own anchors).
 TEST(FitRecovery, FrictionFromACycle) {
+  for (bool guided : {false, true})
   for (double start : {0.1, 0.9}) {
     FitProblem pb = load_fit_file(std::string(KNITCAL_SOURCE_DIR) + "/data/fits/recovery_friction.toml");
     ASSERT_EQ(pb.parameters.size(), 1u);
     pb.parameters[0].start = start;
+    pb.options.guided_differences = guided;
     const FitResult r = run_fit(pb);
     const double err = r.value[0] - 0.3;
-    std::printf("[measured] friction: start %.2g: mu = %.5f (error %+.5f), std %.3g, |error|/std %.2f, roughness "
-                "%.3g; relative RMS %.3f %%; %zu iterations, %d simulations, %.1f s\n",
-                start, r.value[0], err, r.std[0], std::abs(err) / r.std[0], r.roughness[0],
-                100 * r.targets[0].relative_rms,
-                r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s);
+    std::printf("[measured] friction, %s differences: start %.2g: mu = %.5f (error %+.5f), std %.3g, |error|/std "
+                "%.2f, roughness %.3g; relative RMS %.3f %%; %zu iterations, %d simulations, %d guided solves "
+                "(%d fell back), %.1f s\n",
+                guided ? "guided" : "plain", start, r.value[0], err, r.std[0], std::abs(err) / r.std[0],
+                r.roughness[0], 100 * r.targets[0].relative_rms,
+                r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations,
+                r.guided_solves, r.guide_fallbacks, r.wall_s);
+    EXPECT_EQ(r.guided_solves > 0, guided);
     EXPECT_LT(std::abs(err), 0.03);
     EXPECT_TRUE(r.determined[0]);
     EXPECT_TRUE(std::abs(err) < 3 * r.std[0] || !r.std_reliable[0]);
