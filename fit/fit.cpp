@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <stdexcept>
 #include <thread>
 
 #include <omp.h>
@@ -209,6 +210,7 @@ TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& 
     const double tmin = *std::min_element(t.x.begin(), t.x.end());
     if (tmin < 0 && cmin > tmin * (1 - 1e-6)) out.complete = false;
   }
+  if (out.failed) out.guide = nullptr;  // no curve: nothing to follow
   if (!families.empty() && columns.size() != families.size()) columns.assign(families.size(), std::vector<double>(c.size(), 0.0));
   out.y = sample(c, t.x, families.empty() ? nullptr : &columns, families.empty() ? nullptr : &out.dy);
   return out;
@@ -232,6 +234,10 @@ struct Job {
 
 std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<Job>& jobs, int threads,
                                std::atomic<int>& counter) {
+  for (size_t i = 0; i < jobs.size(); ++i)
+    if (jobs[i].after >= static_cast<int>(i))
+      throw std::logic_error("run_all: job " + std::to_string(i) + " waits for job " + std::to_string(jobs[i].after) +
+                             ", which is not before it");
   std::vector<TargetRun> out(jobs.size());
   std::vector<char> started(jobs.size(), 0), done(jobs.size(), 0);
   std::mutex mutex;

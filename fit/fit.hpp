@@ -127,7 +127,8 @@ struct FitOptions {
   // along the centre's equilibrium branch, in a fraction of the Newton
   // iterations, but blind to the jumps between branches that the centre
   // runs themselves make (fit/README.md, "Guided differences"). false: each
-  // perturbed run finds its own way from the layout.
+  // perturbed run finds its own way from the layout. No effect with
+  // jacobian = "analytic" (no perturbed runs).
   bool guided_differences = false;
   int threads = 2;             // concurrent protocol runs
 };

@@ -401,11 +401,10 @@ StepStats Simulator::solve_static() {
   // The guide's state (the normal compression above is still the warm
   // start's); where it does not converge, the warm start as usual.
   bool guided = false;
-  if (const int g = follow_ ? follow_->find(layout, config, guide_cursor_) : -1; g >= 0) {
-    Eigen::VectorXd start = follow_->config(g);
-    for (int i = 0; i < layout.full_size(); ++i)
-      if (layout.kind(i) == DofKind::Prescribed) start[i] = config[i];
-    Eigen::VectorXd qg = layout.gather(start);
+  // A state that has just failed is not tried again (a halved step, or the
+  // affine retry after the tangent guess, finds the same one).
+  if (const int g = follow_ ? follow_->find(layout, config, guide_cursor_) : -1; g >= 0 && g != guide_failed_) {
+    Eigen::VectorXd qg = layout.gather(follow_->config(g));  // its free DoFs; config's prescribed ones
     NewtonOptions og = nopt;
     og.max_iterations = std::min(nopt.max_iterations, SolveGuide::kGuidedIterations);
     ++guided_solves_;
@@ -415,6 +414,7 @@ StepStats Simulator::solve_static() {
       guided = true;
     } else {
       ++guide_fallbacks_;
+      guide_failed_ = g;
       config = config_start;
     }
   }
@@ -442,6 +442,7 @@ void Simulator::set_guide(const SolveGuide* follow, SolveGuide* record) {
   follow_ = follow;
   record_ = record;
   guide_cursor_ = 0;
+  guide_failed_ = -1;
 }
 
 }  // namespace knitcal

@@ -160,6 +160,7 @@ class Simulator {
   const SolveGuide* follow_ = nullptr;
   SolveGuide* record_ = nullptr;
   int guide_cursor_ = 0;  // the last followed state
+  int guide_failed_ = -1;  // the last state whose guided start failed
   int guided_solves_ = 0, guide_fallbacks_ = 0;
 };
 

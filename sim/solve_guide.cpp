@@ -33,10 +33,15 @@ double prescribed_distance(const DofLayout& layout, const Eigen::VectorXd& a, co
 
 void SolveGuide::record(const DofLayout& layout, const Eigen::VectorXd& config) {
   State s{config, prescribed_set(layout), std::numeric_limits<double>::infinity()};
+  // The step from the last state at another placement (a re-solve at the
+  // same placement, such as a shear's pre-tension correction, keeps it).
   for (auto it = states_.rbegin(); it != states_.rend(); ++it)
     if (it->prescribed_set == s.prescribed_set) {
-      s.step = prescribed_distance(layout, config, it->config);
-      break;
+      const double d = prescribed_distance(layout, config, it->config);
+      if (d > kExactMatch) {
+        s.step = d;
+        break;
+      }
     }
   states_.push_back(std::move(s));
 }
@@ -50,8 +55,11 @@ int SolveGuide::find(const DofLayout& layout, const Eigen::VectorXd& config, int
     const State& s = states_[static_cast<size_t>(i)];
     if (s.prescribed_set != set || s.config.size() != config.size()) continue;
     const double d = prescribed_distance(layout, s.config, config);
+    // The first nearest: past a qualifying state the path moves away and
+    // may come back later on another branch (the unloading of a cycle).
+    if (best >= 0 && d > best_d) break;
     const double allowed = std::isfinite(s.step) ? std::max(0.5 * s.step, kExactMatch) : kExactMatch;
-    if (d <= allowed && d < best_d) {
+    if (d <= allowed && d <= best_d) {  // a tie: the later state (a re-solve at the same placement)
       best = i;
       best_d = d;
     }

@@ -38,10 +38,14 @@ class SolveGuide {
   // The recorded state to start a solve from, searching forward from
   // `from` (the last state used), or −1. A state qualifies when it has the
   // same prescribed DoFs as `layout` and its values are within half of that
-  // state's own step (the largest change of a prescribed DoF from the state
-  // recorded before it with the same set) of `config`'s, or within 1e-9 of
-  // them (the first state of a set, such as the mount from the layout, must
-  // match exactly). The nearest qualifying one is returned.
+  // state's own step (the largest change of a prescribed DoF from the last
+  // state recorded before it with the same set at another placement) of
+  // `config`'s, or within 1e-9 of them (the first state of a set, such as
+  // the mount from the layout, must match exactly). The nearest qualifying
+  // state is returned (the later of equally near ones: a re-solve at the
+  // same placement), the search ending once the states move away again
+  // after it (so a cycle's unloading, at the loading's placements, is not
+  // taken for its loading).
   int find(const DofLayout& layout, const Eigen::VectorXd& config, int from) const;
 
   const Eigen::VectorXd& config(int i) const { return states_[static_cast<size_t>(i)].config; }

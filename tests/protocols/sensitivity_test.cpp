@@ -86,12 +86,13 @@ void compare(const std::string& direction, double mount_tolerance) {
 TEST(Sensitivity, AgreesWithCentralDifferencesOnASmoothCase) { compare("course", 1e-8); }
 
 // Guided differences (sim/solve_guide.hpp): runs at perturbed parameters
-// whose static solves start from the centre run's equilibria follow the
-// centre's branch. On the wale pull, where plain central differences jump
-// between equilibria (above), guided ones agree with the implicit-function
-// derivative at the centre; every perturbed solve starts from the guide,
-// none falls back, and they take a fraction of the Newton iterations.
-TEST(Sensitivity, GuidedDifferencesFollowTheCentresBranch) {
+// whose static solves start from the centre run's equilibria. On the wale
+// pull (whose plain differences jumped at an earlier build, above; at this
+// step they no longer do) guided central differences agree with the
+// implicit-function derivative at the centre, as a run that left the
+// centre's branch would not; the perturbed runs start from the guide, none
+// falls back, and they take a fraction of the Newton iterations.
+TEST(Sensitivity, GuidedDifferencesAgreeWithTheAnalyticDerivativeInFewerIterations) {
   const SwatchSpec spec = preset_swatch("sweater", "garter", 4, 4);
   Material base = preset("sweater").material;
   base.youngs_modulus_Pa = 1e6;
@@ -101,7 +102,6 @@ TEST(Sensitivity, GuidedDifferencesFollowTheCentresBranch) {
   const ProtocolResult r = run_protocol(spec, base, frictionless(), o, {}, ProtocolGuide{nullptr, &guide});
   ASSERT_GE(r.curve.size(), 4u);
   ASSERT_GT(guide.size(), 0);
-  EXPECT_EQ(r.guided_solves, 0);
   const ProtocolOptions plain = options("wale", 1e-8);
   const double h = 1e-3;  // in ln θ
   for (size_t k = 0; k < 2; ++k) {

@@ -16,7 +16,7 @@
 namespace knitcal {
 namespace {
 
-// Two entries, the second prescribed, of a 3-node layout without sliding.
+// The DoF layout of a 2 × 2 garter without sliding, `prescribed` entries held.
 DofLayout layout_with(const std::vector<int>& prescribed) {
   Topology t = build_topology(parse_pattern("garter"), 2, 2);
   Effects fx = Effects::none();
@@ -48,6 +48,21 @@ TEST(SolveGuide, StartsFromTheNearestStateWithinHalfItsStep) {
   // placements (an unloading after a loading) is not sent back.
   EXPECT_EQ(g.find(layout, with_value(layout, 0, 1.0), 2), -1);
   EXPECT_EQ(g.find(layout, with_value(layout, 0, 2.0), 2), 2);
+}
+
+// A cycle: loading to 3 and unloading through nearly the same placements.
+// A run a little off the recorded one (a perturbed gauge) is started from
+// the loading state although an unloading one is nearer, and a re-solve at
+// one placement (a correction) is preferred to the solve before it.
+TEST(SolveGuide, FollowsTheLoadingOfACycleAndPrefersTheLatestReSolve) {
+  const DofLayout layout = layout_with({0});
+  SolveGuide g;
+  for (double v : {0.0, 1.0, 2.0, 3.0, 3.0, 2.01, 1.01}) g.record(layout, with_value(layout, 0, v));
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 1.02), 0), 1);
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 2.02), 1), 2);
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 3.0), 2), 4);
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 2.02), 4), 5);
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 1.02), 5), 6);
 }
 
 TEST(SolveGuide, IgnoresStatesWithOtherPrescribedDofs) {
