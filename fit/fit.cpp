@@ -349,6 +349,9 @@ class Evaluator {
     // Per target: the centre run's static solves (guided_differences), null
     // where not recorded or the run failed.
     std::vector<std::shared_ptr<const SolveGuide>> guides;
+    std::shared_ptr<const SolveGuide> guide(int t) const {
+      return static_cast<size_t>(t) < guides.size() ? guides[static_cast<size_t>(t)] : nullptr;
+    }
     // Rows whose block refine_with_analytic replaced.
     Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic> analytic_rows;
     // A run at θ itself failed (TargetRun::failed): "target NAME: why" for
@@ -408,8 +411,7 @@ class Evaluator {
     std::vector<TargetRun> runs;
     if (!jobs.empty() && e && e->J.rows() == m_ && e->r.size() == m_) {
       // From the centre's own equilibria, so that the run retraces them.
-      for (Job& job : jobs)
-        if (static_cast<size_t>(job.target) < e->guides.size()) job.follow = e->guides[job.target];
+      for (Job& job : jobs) job.follow = e->guide(job.target);
       try {
         runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
       } catch (const std::exception& ex) {
@@ -527,7 +529,7 @@ class Evaluator {
         Job job{m, t, {}, nullptr, centre && guided};
         if (guided && !centre) {
           if (need_r) job.after = job_of[t];
-          else if (static_cast<size_t>(t) < e->guides.size()) job.follow = e->guides[t];
+          else job.follow = e->guide(t);
         }
         jobs.push_back(std::move(job));
       }
