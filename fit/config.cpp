@@ -451,6 +451,9 @@ FitProblem parse_fit_toml(const std::string& text, const std::string& source, co
     if (const toml::node* gn = r.node("guided_differences")) {
       if (!gn->is_boolean()) r.fail("guided_differences", render(*gn), "must be true or false");
       o.guided_differences = gn->as_boolean()->get();
+      if (o.guided_differences && o.jacobian == "analytic")
+        r.fail("guided_differences", "true",
+               "guides central differences; with jacobian = \"analytic\" there are none to guide");
     }
     o.threads = static_cast<int>(r.integer("threads").value_or(2));
     if (o.threads < 1 || o.threads > 256) r.fail("threads", std::to_string(o.threads), "must be in [1, 256]");

@@ -302,6 +302,9 @@ TEST_F(FitConfig, FitOptions) {
   EXPECT_TRUE(load(base(kb(), target("good.csv"), "[fit]\nguided_differences = true\n")).options.guided_differences);
   expect_error(base(kb(), target("good.csv"), "[fit]\nguided_differences = \"yes\"\n"), "fit.guided_differences",
                {"yes", "true or false"});
+  // Nothing to guide with analytic Jacobians: refused, not silently ignored.
+  expect_error(base(kb(), target("good.csv"), "[fit]\njacobian = \"analytic\"\nguided_differences = true\n"),
+               "fit.guided_differences", {"true", "analytic"});
 }
 
 // The EDM of a linear least-squares problem r(θ) = J θ − y is exact: the

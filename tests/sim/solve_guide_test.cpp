@@ -65,6 +65,19 @@ TEST(SolveGuide, FollowsTheLoadingOfACycleAndPrefersTheLatestReSolve) {
   EXPECT_EQ(g.find(layout, with_value(layout, 0, 1.02), 5), 6);
 }
 
+// The search looks at most 64 states past the last one used: a state
+// further on is not found from far behind it, but is from nearer.
+TEST(SolveGuide, SearchesAWindowOf64StatesPastTheLastOneUsed) {
+  const DofLayout layout = layout_with({0});
+  SolveGuide g;
+  for (int v = 0; v < 100; ++v) g.record(layout, with_value(layout, 0, v));
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 63.0), 0), 63);
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 64.0), 0), -1);
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 80.0), 0), -1);
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 80.0), 17), 80);
+  EXPECT_EQ(g.find(layout, with_value(layout, 0, 99.2), 36), 99);
+}
+
 TEST(SolveGuide, IgnoresStatesWithOtherPrescribedDofs) {
   const DofLayout a = layout_with({0}), b = layout_with({1});
   SolveGuide g;
