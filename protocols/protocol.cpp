@@ -696,10 +696,10 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
 // |T − W| ≤ max(pretension_tolerance·W, 1e-3 N/m) (at most
 // kMaxTensionCorrections corrections; a step still outside is counted in
 // `pretension_misses` and the largest |T − W| recorded), and the next step
-// starts from the normal position extrapolated along the path (by at most
-// kMaxNormalStep of the separation). Within a load step the normal offset
-// moves in proportion to the path parameter, so a halved step takes its
-// share of it. Quasi-statically each correction re-solves from the step's
+// starts from the normal position extrapolated along the path (linearly in
+// the squared angle, by at most kMaxNormalStep of the separation). Within a
+// load step the normal offset moves in proportion to the path parameter, so
+// a halved step takes its share of it. Quasi-statically each correction re-solves from the step's
 // solution with the anchors as they were before the step, so friction
 // still projects once per load step (a correction that fails is undone and
 // halved); in a dynamic run (rate) the load step is retaken from its start
@@ -862,9 +862,12 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
       from_normal = normal;
       std::optional<Simulator::Snapshot> start;
       if (hold) {
-        // Start from the normal place extrapolated along the path.
-        if (p0 != p_last)
-          normal += std::clamp((normal - normal_last) / (p0 - p_last) * (p - p0), -max_dn, max_dn);
+        // Start from the normal place extrapolated along the path, linearly
+        // in p²: the specimen comes in as 1 − cos p, even in the angle, so a
+        // slope in p itself would send it out on the step across 0°.
+        if (p0 * p0 != p_last * p_last)
+          normal += std::clamp((normal - normal_last) / (p0 * p0 - p_last * p_last) * (p * p - p0 * p0), -max_dn,
+                               max_dn);
         p_last = p0;
         normal_last = from_normal;
         start = rig.sim->snapshot();
