@@ -98,6 +98,13 @@ void register_bench(CLI::App& app) {
       if (*warmup < 0) throw ConfigError("--warmup", "warmup", std::to_string(*warmup), "must be ≥ 0");
       if (*timed < 1) throw ConfigError("--steps", "steps", std::to_string(*timed), "need ≥ 1 timed step");
       const Preset p = preset("sweater");
+      // Every option checked before the table's header is printed.
+      const Projection projection_kind = parse_projection(*projection, "--projection", "projection");
+      LinearSolverOptions linear;
+      linear.kind = parse_linear_solver(*solver, "--linear-solver", "linear_solver");
+      linear.reuse_max_iterations = *reuse_iterations;
+      if (const std::string e = linear.validate(); !e.empty())
+        throw ConfigError("--reuse-iterations", "reuse_iterations", std::to_string(*reuse_iterations), e);
       if (!*json)
         std::printf("%8s %9s %-10s %14s %8s %10s %10s %10s %8s %-8s %s %s %s\n", "loops", "dofs", "scheme",
                     "us/dof/step", "newton", "assembly", "solve", "step", "rss_MB", "solver",
@@ -113,11 +120,8 @@ void register_bench(CLI::App& app) {
           opt.time_step = 1e-3;
           opt.newton.force_scale = characteristic_force(model);
           opt.newton.single_step = scheme == "linearised";
-          opt.newton.projection = parse_projection(*projection, "--projection", "projection");
-          opt.newton.linear.kind = parse_linear_solver(*solver, "--linear-solver", "linear_solver");
-          opt.newton.linear.reuse_max_iterations = *reuse_iterations;
-          if (const std::string e = opt.newton.linear.validate(); !e.empty())
-            throw ConfigError("--reuse-iterations", "reuse_iterations", std::to_string(*reuse_iterations), e);
+          opt.newton.projection = projection_kind;
+          opt.newton.linear = linear;
           Simulator sim(model, opt);
           sim.layout_changed();
           // Progress on stderr after every step (a step of the sweater size

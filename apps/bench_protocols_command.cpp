@@ -82,6 +82,11 @@ void register_bench_protocols(CLI::App& bench) {
         }
         if (name == "bend" && spec.courses > 5) c.sets.push_back("max_curvature_per_m=150");
         parse_protocol(name, "--protocols", "protocols");
+        // The options checked before the table's header is printed.
+        ProtocolOptions o;
+        for (const std::string& s : c.sets) set_protocol_option(o, s);
+        if (const std::string problem = o.validate(); !problem.empty())
+          throw ConfigError("--load-steps", problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
         cases.push_back(c);
       }
       if (cases.empty()) throw ConfigError("--protocols", "protocols", *protocols, "empty list");

@@ -62,7 +62,16 @@ Effects SwatchFlags::effects(const Effects& base) const {
 
 std::vector<std::string> SwatchFlags::inputs() const {
   std::vector<std::string> out;
-  if (swatch_file) out.push_back(*swatch_file);
+  if (swatch_file) {
+    out.push_back(*swatch_file);
+    // The loop-shape file it names is read too. (A file that does not load
+    // names no input here; spec() then reports it, before any output.)
+    try {
+      if (const SwatchSpec s = load_swatch_file(*swatch_file); !s.loop_shape_file.empty())
+        out.push_back(s.loop_shape_file);
+    } catch (const InputError&) {
+    }
+  }
   if (material_file) out.push_back(*material_file);
   return out;
 }
@@ -90,6 +99,13 @@ void check_outputs(const std::vector<std::pair<std::string, std::string>>& outpu
       throw InputError(flag + " " + path + ": cannot write: folder " + dir.string() + " does not exist");
     if (std::filesystem::is_directory(path))
       throw InputError(flag + " " + path + ": is a folder, not a file name");
+    // Outputs are written under a temporary name and renamed into place,
+    // which would replace a device or a pipe by a plain file.
+    std::error_code ec;
+    if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+      throw InputError(flag + " " + path +
+                       ": exists and is not a regular file (a device, pipe or socket); knitcal writes its outputs "
+                       "as new files and renames them into place, so name a file instead");
     for (const std::string& input : inputs)
       if (same_file(path, input))
         throw InputError(flag + " " + path + ": is also an input of this command; writing it would destroy " + input);

@@ -12,6 +12,7 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "apps/commands.hpp"
 #include "apps/common.hpp"
@@ -43,10 +44,15 @@ void register_fit(CLI::App& app) {
       ->check(CLI::Range(0, 10000));  // as [fit] max_iterations
   cmd->callback([f] {
     set_selected([f] {
-      check_outputs({{"-o", f->output}}, {f->file});
       const FitProblem pb = load_fit_file(f->file);
       FitRunOptions run;
       run.checkpoint = f->checkpoint.empty() ? f->output + ".checkpoint" : f->checkpoint;
+      // The fit file, its curves and loop shape are inputs; the result and
+      // the checkpoint (rewritten every iteration) are outputs.
+      std::vector<std::string> inputs{f->file};
+      for (const auto& t : pb.targets) inputs.push_back(t.curve_path);
+      if (!pb.swatch.loop_shape_file.empty()) inputs.push_back(pb.swatch.loop_shape_file);
+      check_outputs({{"-o", f->output}, {"--checkpoint", run.checkpoint}}, inputs);
       run.resume = f->resume;
       run.max_iterations = f->max_iterations;
       run.log = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };

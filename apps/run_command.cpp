@@ -72,12 +72,20 @@ void register_run(CLI::App& app) {
       if (run->config_file) o = load_protocol_file(*run->config_file);
       const ProtocolKind file_kind = o.kind;
       o.kind = parse_protocol(run->protocol, "knitcal run", "protocol");  // the command names the protocol
+      const ProtocolKind command_kind = o.kind;
       if (run->config_file && o.kind_set && o.kind != file_kind)
         throw ConfigError(*run->config_file, "protocol", to_string(file_kind),
                           "the file is for another protocol than `knitcal run " + run->protocol + "`");
+      if (run->direction && o.kind == ProtocolKind::Relax)
+        throw ConfigError("--direction", "direction", *run->direction, "the relax protocol has no direction (a free patch)");
       if (run->direction) o.direction = parse_direction(*run->direction, "--direction", "direction");
       if (run->rate) set_protocol_option(o, "rate=" + *run->rate);
-      for (const std::string& s : run->sets) set_protocol_option(o, s);
+      for (const std::string& s : run->sets) {
+        set_protocol_option(o, s);
+        if (o.kind != command_kind)
+          throw ConfigError("--set", "protocol", to_string(o.kind),
+                            "the command runs `knitcal run " + run->protocol + "`; another protocol cannot be set");
+      }
       if (const std::string problem = o.validate(); !problem.empty())
         throw ConfigError("knitcal run", problem.substr(0, problem.find(':')), "",
                           problem.substr(problem.find(':') + 2));
@@ -98,6 +106,9 @@ void register_run(CLI::App& app) {
         }
       const Material material = flags->material();
       const Effects effects = flags->effects(protocol_effects(o));
+      if (!effects.stretch && !effects.bending && !effects.wrapping)
+        throw ConfigError("--effects", "effects", effects.to_string(),
+                          "no elastic term is on (stretch, bending, wrapping): the swatch has no stiffness to measure");
       // SIGINT / SIGTERM end the run at its next load or time step with the
       // curve so far, written as an incomplete result (a second one kills).
       std::signal(SIGINT, stop_on_signal);

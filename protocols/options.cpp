@@ -241,6 +241,10 @@ std::string ProtocolOptions::validate() const {
   positive("tolerance", tolerance);
   positive("bend_gauge_m", bend_gauge_m);
   if (o.tellp() != 0) return o.str();
+  // 10 = 1000 %: a knit's yarn runs straight long before (garter at 3 mm
+  // loops and 10.5 mm of yarn per stitch: about 250 %).
+  if (!(max_strain <= 10)) return "max_strain: must be at most 10 (got " + format_double(max_strain) + ")";
+  if (!(release_strain <= 10)) return "release_strain: must be at most 10 (got " + format_double(release_strain) + ")";
   if (!(shear_angle_deg > 0 && shear_angle_deg < 45))
     return "shear_angle_deg: must be in (0, 45) degrees (got " + format_double(shear_angle_deg) + ")";
   if (!(pretension_N_per_m >= 0))
@@ -282,6 +286,8 @@ std::string ProtocolOptions::validate() const {
   if (!(swing_s > 0)) return "swing_s: must be positive (got " + format_double(swing_s) + ")";
   if (kind == ProtocolKind::Swing && rate)
     return "rate: the swing protocol deflects quasi-statically and swings freely; rate is not used";
+  if (kind == ProtocolKind::Relax && rate)
+    return "rate: the relax protocol is a static equilibrium; rate is not used";
   if (kind == ProtocolKind::Release && rate)
     return "rate: the release protocol loads quasi-statically and recovers dynamically; rate is not used";
   // KES keys are named as a protocol file or --set gives them (kes.…).

@@ -164,7 +164,12 @@ ResultFile ResultFile::open(const std::string& path) {
   else if (r.file_.exists("/fit")) r.kind_ = ResultKind::Fit;
   else if (r.file_.exists("/frames") && r.frames_.size() > 0 && r.frames_[0].group != "/state")
     r.kind_ = ResultKind::Simulate;
-  else r.kind_ = ResultKind::Swatch;
+  else if (r.file_.exists("/topology")) r.kind_ = ResultKind::Swatch;
+  else
+    // Such as a fit's checkpoint (knitcal fit --resume reads it): format
+    // knitcal, but none of a result's groups.
+    throw InputError(path + ": not a knitcal result (it has no /topology, /curve, /fit or /frames; a fit's "
+                            "checkpoint is read by knitcal fit --resume, and its result file is the one to report)");
   return r;
 }
 

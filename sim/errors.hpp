@@ -11,13 +11,32 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// `value` as a message can show it: control bytes (a NUL would end the
+// printed message) as \xNN, and at most 400 bytes of it.
+inline std::string printable(const std::string& value) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (size_t i = 0; i < value.size(); ++i) {
+    if (out.size() >= 400) return out + "…";
+    const auto c = static_cast<unsigned char>(value[i]);
+    if (c < 0x20 || c == 0x7f) {
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out;
+}
+
 // A bad value in a configuration file or command-line option.
 // what() reads: "<source>: key '<key>': <problem> (got <value>)".
 class ConfigError : public InputError {
  public:
   ConfigError(std::string source, std::string key, std::string value, std::string problem)
       : InputError(source + ": key '" + key + "': " + problem +
-                   (value.empty() ? std::string() : " (got " + value + ")")),
+                   (value.empty() ? std::string() : " (got " + printable(value) + ")")),
         source_(std::move(source)), key_(std::move(key)), value_(std::move(value)) {}
   const std::string& source() const { return source_; }
   const std::string& key() const { return key_; }

@@ -240,6 +240,7 @@ SwatchSpec parse_swatch_toml(const std::string& text, const std::string& source)
              "no loop-shape file at '" + resolved.string() +
                  "' (the path is relative to the swatch file's folder)");
     s.loop_shape = load_loop_shape_file(resolved.string());
+    s.loop_shape_file = resolved.string();
   }
 
   if (auto issue = first_issue(s)) {

@@ -34,6 +34,9 @@ struct SwatchSpec {
   // When set, the material lengths of a loop's segments are scaled to sum to it.
   std::optional<double> yarn_length_per_stitch_m;
   LoopShape loop_shape;
+  // The file loop_shape was read from (loop_shape_file, resolved), or empty:
+  // an input that a command's outputs must not overwrite.
+  std::string loop_shape_file;
 
   std::string validate() const;
   std::string to_toml() const;

@@ -40,6 +40,11 @@ check "it does not suggest resuming, nor print Ceres' termination" "! grep -qi -
 check "no output and no checkpoint" "[ ! -e '$tmp/f.h5' ] && [ ! -e '$tmp/f.h5.tmp' ] && [ ! -e '$tmp/f.h5.checkpoint' ]"
 
 printf '%s\n%s\n%s\n' "$swatch" "$kb" "$(course '["load_steps=3", "max_strain=0.15"]')" >"$tmp/beyond.toml"
+cp "$tmp/course.csv" "$tmp/course_keep.csv"
+"$KNITCAL" fit "$tmp/fails.toml" -o "$tmp/course.csv" 2>"$tmp/err"; rc=$?
+check "an output onto a target curve is refused, the curve kept" "[ $rc -eq 2 ] && grep -q 'also an input' '$tmp/err' && cmp -s '$tmp/course.csv' '$tmp/course_keep.csv'"
+"$KNITCAL" fit "$tmp/fails.toml" -o "$tmp/f.h5" --checkpoint "$tmp/f.h5" 2>"$tmp/err"; rc=$?
+check "the checkpoint onto the output is refused" "[ $rc -eq 2 ] && grep -q -- '--checkpoint' '$tmp/err' && grep -q 'also the -o output' '$tmp/err' && [ ! -e '$tmp/f.h5' ]"
 "$KNITCAL" fit "$tmp/beyond.toml" -o "$tmp/f.h5" 2>"$tmp/err"; rc=$?
 check "a curve beyond max_strain names the fit file, target, curve and strain" \
   "[ $rc -eq 2 ] && grep -q \"beyond.toml: key 'targets\\[0\\].curve'\" '$tmp/err' && grep -q 'target \"course\"' '$tmp/err' && grep -q 'course.csv, strain 0.2' '$tmp/err' && grep -q 'max_strain = 0.15' '$tmp/err' && [ ! -e '$tmp/f.h5' ]"

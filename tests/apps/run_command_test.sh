@@ -40,6 +40,16 @@ check "the same file for -o and --csv is refused before the run" "[ $rc -eq 2 ] 
 cp "$tmp/shear.toml" "$tmp/keep.toml"
 "$KNITCAL" run shear --config "$tmp/keep.toml" --courses 3 --wales 3 -o "$tmp/keep.toml" 2>"$tmp/err"; rc=$?
 check "an output onto the protocol file is refused, the file kept" "[ $rc -eq 2 ] && grep -q 'also an input' '$tmp/err' && cmp -s '$tmp/shear.toml' '$tmp/keep.toml'"
+"$KNITCAL" run tensile --courses 3 --wales 3 --set protocol=shear -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "--set protocol= another protocol is refused" "[ $rc -eq 2 ] && grep -q \"key 'protocol'\" '$tmp/err' && grep -q shear '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run tensile --courses 3 --wales 3 --effects none -o "$tmp/x.h5" --csv "$tmp/x.csv" 2>"$tmp/err"; rc=$?
+check "no elastic term is refused before the run" "[ $rc -eq 2 ] && grep -q 'no elastic term' '$tmp/err' && [ ! -e '$tmp/x.h5' ] && [ ! -e '$tmp/x.csv' ]"
+"$KNITCAL" run tensile --courses 3 --wales 3 --set max_strain=1e6 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "a max_strain past 10 is refused" "[ $rc -eq 2 ] && grep -q max_strain '$tmp/err' && grep -q 1e+06 '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run relax --courses 6 --wales 6 --rate 1 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "relax refuses a rate" "[ $rc -eq 2 ] && grep -q rate '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run relax --courses 6 --wales 6 --direction wale -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "relax refuses a direction" "[ $rc -eq 2 ] && grep -q direction '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 mkdir "$tmp/folder"
 "$KNITCAL" run relax --courses 6 --wales 6 --loop-shape-out "$tmp/folder" 2>"$tmp/err"; rc=$?
 check "a loop-shape output that is a folder is refused before the run" "[ $rc -eq 2 ] && grep -q 'is a folder' '$tmp/err' && [ ! -e '$tmp/folder.tmp' ]"

@@ -48,6 +48,15 @@ printf '[swatch]\npattern = "garter"\ncourses = 4\nwales = 4\nloop_width_mm = 3\
 "$KNITCAL" swatch --swatch "$tmp/short.toml" -o "$tmp/bad.h5" 2>"$tmp/err"; rc=$?
 check "a tiny yarn length per stitch names the key and the least length" "[ $rc -eq 2 ] && grep -q 'yarn_length_per_stitch_mm' '$tmp/err' && grep -q '6.708 mm' '$tmp/err' && grep -q '(got 0.001)' '$tmp/err' && [ ! -e '$tmp/bad.h5' ]"
 
+mkfifo "$tmp/pipe"
+"$KNITCAL" swatch --courses 2 --wales 2 -o "$tmp/pipe" 2>"$tmp/err"; rc=$?
+check "an output that is a pipe is refused, the pipe kept" "[ $rc -eq 2 ] && grep -q 'not a regular file' '$tmp/err' && [ -p '$tmp/pipe' ]"
+printf 'head = [[0.5, 0.2, 0.0], [0.3, 0.8, 0.5], [0.7, 0.8, 0.5], [0.5, 0.2, 0.0]]\n' >"$tmp/shape.toml"
+cp "$tmp/shape.toml" "$tmp/shape_keep.toml"
+printf '[swatch]\npreset = "sweater"\npattern = "garter"\ncourses = 4\nwales = 4\nloop_shape_file = "shape.toml"\n' >"$tmp/shaped.toml"
+"$KNITCAL" swatch --swatch "$tmp/shaped.toml" -o "$tmp/shape.toml" 2>"$tmp/err"; rc=$?
+check "an output onto the swatch's loop-shape file is refused, the file kept" "[ $rc -eq 2 ] && grep -q 'also an input' '$tmp/err' && cmp -s '$tmp/shape.toml' '$tmp/shape_keep.toml'"
+
 "$KNITCAL" swatch --swatch "$DATA/swatches/default.toml" --json >"$tmp/out2.json"; rc=$?
 check "bundled swatch file" "[ $rc -eq 0 ] && grep -q '\"loops\": 64' '$tmp/out2.json'"
 

@@ -165,6 +165,15 @@ TEST(ResultFile, NotAKnitcalResult) {
   }
   const std::string m = error_of([&] { ResultFile::open(tmp / "bare.h5"); });
   EXPECT_NE(m.find("bare.h5: not a knitcal result (root attribute format = absent"), std::string::npos) << m;
+  // format = knitcal but none of a result's groups, as in a fit checkpoint.
+  {
+    h5::File f = h5::File::create(tmp / "checkpoint.h5");
+    f.attr("/", "format", std::string("knitcal"));
+    f.create_group("/history");
+    f.commit();
+  }
+  const std::string c = error_of([&] { ResultFile::open(tmp / "checkpoint.h5"); });
+  EXPECT_NE(c.find("checkpoint.h5: not a knitcal result (it has no /topology"), std::string::npos) << c;
   EXPECT_NE(error_of([&] { ResultFile::open(tmp / "none.h5"); }).find("no such file"), std::string::npos);
   EXPECT_NE(error_of([&] { ResultFile::open(tmp.path.string()); }).find("not a knitcal result"),
             std::string::npos);
