@@ -80,5 +80,15 @@ TEST(Pattern, UnknownNamesNameSourceKeyAndValue) {
   }
 }
 
+// A value with control bytes (binary junk read as a name) is shown
+// escaped, so that a NUL does not end the printed message.
+TEST(ConfigErrorMessage, EscapesControlBytesInTheValue) {
+  const ConfigError e("f.csv", "header", std::string("a\0b\x01", 4), "bad");
+  EXPECT_STREQ(e.what(), "f.csv: key 'header': bad (got a\\x00b\\x01)");
+  EXPECT_EQ(e.value(), std::string("a\0b\x01", 4));  // kept as given
+  const ConfigError longer("f", "k", std::string(1000, 'x'), "bad");
+  EXPECT_LT(std::string(longer.what()).size(), 450u);
+}
+
 }  // namespace
 }  // namespace knitcal
