@@ -57,6 +57,11 @@ std::optional<FieldIssue> first_issue(const Material& m) {
     if (!std::isfinite(m.gravity_m_per_s2[i]))
       return FieldIssue{std::string(kGravityKey) + "[" + std::to_string(i) + "]", "must be finite",
                         format_double(m.gravity_m_per_s2[i])};
+    // About 100 g: past it the weight is a typo (the force scale overflows
+    // long before a float does).
+    if (std::abs(m.gravity_m_per_s2[i]) > 1e3)
+      return FieldIssue{std::string(kGravityKey) + "[" + std::to_string(i) + "]",
+                        "must be at most 1000 m/s² in magnitude", format_double(m.gravity_m_per_s2[i])};
   }
   auto check = [](std::string_view key, double x, bool ok, const char* problem) {
     return ok ? std::nullopt
@@ -72,6 +77,8 @@ std::optional<FieldIssue> first_issue(const Material& m) {
   const std::optional<FieldIssue> issues[] = {
       positive("linear_density_kg_per_m", m.linear_density_kg_per_m),
       positive("youngs_modulus_Pa", m.youngs_modulus_Pa),
+      // 1e13 Pa: 50 times steel's; a yarn's is 1e6–1e10.
+      check("youngs_modulus_Pa", m.youngs_modulus_Pa, m.youngs_modulus_Pa <= 1e13, "must be at most 1e13 Pa"),
       positive("bending_stiffness_N_m2", m.bending_stiffness_N_m2),
       open_angle("jamming_angle_rad", m.jamming_angle_rad),
       check("jamming_factor", m.jamming_factor, m.jamming_factor >= 1, "must be at least 1"),

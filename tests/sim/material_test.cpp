@@ -132,6 +132,16 @@ TEST(MaterialValidate, NamesTheFirstBadField) {
   m.gravity_m_per_s2.y() = INFINITY;
   EXPECT_EQ(m.validate(), "gravity_m_per_s2[1]: must be finite (got inf)");
   m = Material{};
+  m.gravity_m_per_s2.y() = -1e200;  // finite, but the force scale would overflow
+  EXPECT_TRUE(contains(m.validate(), "gravity_m_per_s2[1]: must be at most 1000 m/s² in magnitude"));
+  m.gravity_m_per_s2.y() = -1e3;
+  EXPECT_EQ(m.validate(), "");
+  m = Material{};
+  m.youngs_modulus_Pa = 1e300;
+  EXPECT_TRUE(contains(m.validate(), "youngs_modulus_Pa: must be at most 1e13 Pa"));
+  m.youngs_modulus_Pa = 1e10;  // the stiffest hard case
+  EXPECT_EQ(m.validate(), "");
+  m = Material{};
   m.loop_contact_stiffness_N = 0;
   EXPECT_TRUE(contains(m.validate(), "loop_contact_stiffness_N: must be positive"));
 }
