@@ -107,7 +107,7 @@ void register_run(CLI::App& app) {
       const Material material = flags->material();
       const Effects effects = flags->effects(protocol_effects(o));
       if (!effects.stretch && !effects.bending && !effects.wrapping)
-        throw ConfigError("--effects", "effects", effects.to_string(),
+        throw ConfigError("--effects", "effects", flags->effects_spec.value_or(effects.to_string()),
                           "no elastic term is on (stretch, bending, wrapping): the swatch has no stiffness to measure");
       // SIGINT / SIGTERM end the run at its next load or time step with the
       // curve so far, written as an incomplete result (a second one kills).
