@@ -86,9 +86,19 @@ void register_run(CLI::App& app) {
           throw ConfigError("--set", "protocol", to_string(o.kind),
                             "the command runs `knitcal run " + run->protocol + "`; another protocol cannot be set");
       }
+      // A bad protocol value, named by where it came from: --rate or
+      // --direction, a --set, else the protocol file (as protocol.KEY),
+      // else the defaults.
+      auto bad_value = [run](const std::string& key, const std::string& value, const std::string& problem) {
+        if (key == "rate" && run->rate) return ConfigError("--rate", key, value, problem);
+        if (key == "direction" && run->direction) return ConfigError("--direction", key, value, problem);
+        for (const std::string& s : run->sets)
+          if (s.rfind(key + "=", 0) == 0) return ConfigError("--set", key, value, problem);
+        if (run->config_file) return ConfigError(*run->config_file, "protocol." + key, value, problem);
+        return ConfigError("knitcal run", key, value, problem);
+      };
       if (const std::string problem = o.validate(); !problem.empty())
-        throw ConfigError("knitcal run", problem.substr(0, problem.find(':')), "",
-                          problem.substr(problem.find(':') + 2));
+        throw bad_value(problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
       if (!run->loop_shape_out.empty() && o.kind != ProtocolKind::Relax)
         throw ConfigError("--loop-shape-out", "loop_shape_out", run->loop_shape_out,
                           "only the relax protocol measures a loop shape");
@@ -113,7 +123,16 @@ void register_run(CLI::App& app) {
       // curve so far, written as an incomplete result (a second one kills).
       std::signal(SIGINT, stop_on_signal);
       std::signal(SIGTERM, stop_on_signal);
-      const ProtocolResult r = run_protocol(spec, material, effects, o, stderr_progress(run->protocol));
+      // A value that does not suit this swatch (checked by run_protocol, as
+      // "protocol") is named by where it came from.
+      const ProtocolResult r = [&] {
+        try {
+          return run_protocol(spec, material, effects, o, stderr_progress(run->protocol));
+        } catch (const ConfigError& e) {
+          if (e.source() != "protocol") throw;
+          throw bad_value(e.key(), e.value(), e.problem());
+        }
+      }();
       std::signal(SIGINT, SIG_DFL);
       std::signal(SIGTERM, SIG_DFL);
       std::string command = "run " + run->protocol;

@@ -37,13 +37,14 @@ class ConfigError : public InputError {
   ConfigError(std::string source, std::string key, std::string value, std::string problem)
       : InputError(source + ": key '" + key + "': " + problem +
                    (value.empty() ? std::string() : " (got " + printable(value) + ")")),
-        source_(std::move(source)), key_(std::move(key)), value_(std::move(value)) {}
+        source_(std::move(source)), key_(std::move(key)), value_(std::move(value)), problem_(std::move(problem)) {}
   const std::string& source() const { return source_; }
   const std::string& key() const { return key_; }
   const std::string& value() const { return value_; }
+  const std::string& problem() const { return problem_; }
 
  private:
-  std::string source_, key_, value_;
+  std::string source_, key_, value_, problem_;
 };
 
 // A numerical failure (NaN, a failed solve) that must be reported, not hidden.

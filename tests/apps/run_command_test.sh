@@ -50,6 +50,11 @@ check "a max_strain past 10 is refused" "[ $rc -eq 2 ] && grep -q max_strain '$t
 check "relax refuses a rate" "[ $rc -eq 2 ] && grep -q rate '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 "$KNITCAL" run relax --courses 6 --wales 6 --direction wale -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
 check "relax refuses a direction" "[ $rc -eq 2 ] && grep -q direction '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+printf '[protocol]\nbend_gauge_m = 1.0\n' >"$tmp/gauge.toml"
+"$KNITCAL" run bend --courses 3 --wales 3 --config "$tmp/gauge.toml" -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "a gauge this swatch cannot hold names the protocol file and key" "[ $rc -eq 2 ] && grep -q \"gauge.toml: key 'protocol.bend_gauge_m'\" '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run bend --courses 3 --wales 3 --set bend_gauge_m=1 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "the same from --set names --set" "[ $rc -eq 2 ] && grep -q \"^knitcal: error: --set: key 'bend_gauge_m'\" '$tmp/err'"
 mkdir "$tmp/folder"
 "$KNITCAL" run relax --courses 6 --wales 6 --loop-shape-out "$tmp/folder" 2>"$tmp/err"; rc=$?
 check "a loop-shape output that is a folder is refused before the run" "[ $rc -eq 2 ] && grep -q 'is a folder' '$tmp/err' && [ ! -e '$tmp/folder.tmp' ]"
