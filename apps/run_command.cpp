@@ -9,6 +9,8 @@
 #include <iostream>
 #include <memory>
 
+#include <toml++/toml.h>
+
 #include "apps/commands.hpp"
 #include "apps/common.hpp"
 #include "protocols/protocol.hpp"
@@ -76,6 +78,10 @@ void register_run(CLI::App& app) {
       if (run->config_file && o.kind_set && o.kind != file_kind)
         throw ConfigError(*run->config_file, "protocol", to_string(file_kind),
                           "the file is for another protocol than `knitcal run " + run->protocol + "`");
+      if (flags->effects_spec && o.kind == ProtocolKind::Relax)
+        throw ConfigError("--effects", "effects", *flags->effects_spec,
+                          "the relax protocol simulates its own effects (stretch, bending, jamming, wrapping, "
+                          "sliding); --effects does not apply to it");
       if (run->direction && o.kind == ProtocolKind::Relax)
         throw ConfigError("--direction", "direction", *run->direction, "the relax protocol has no direction (a free patch)");
       if (run->direction) o.direction = parse_direction(*run->direction, "--direction", "direction");
@@ -86,15 +92,22 @@ void register_run(CLI::App& app) {
           throw ConfigError("--set", "protocol", to_string(o.kind),
                             "the command runs `knitcal run " + run->protocol + "`; another protocol cannot be set");
       }
-      // A bad protocol value, named by where it came from: --rate or
-      // --direction, a --set, else the protocol file (as protocol.KEY),
-      // else the defaults.
+      // A bad protocol value, named by where it came from: the last --set
+      // of the key, else --rate or --direction, else the protocol file when
+      // it gives the key (as protocol.KEY), else the defaults or the swatch.
       auto bad_value = [run](const std::string& key, const std::string& value, const std::string& problem) {
-        if (key == "rate" && run->rate) return ConfigError("--rate", key, value, problem);
-        if (key == "direction" && run->direction) return ConfigError("--direction", key, value, problem);
         for (const std::string& s : run->sets)
           if (s.rfind(key + "=", 0) == 0) return ConfigError("--set", key, value, problem);
-        if (run->config_file) return ConfigError(*run->config_file, "protocol." + key, value, problem);
+        if (key == "rate" && run->rate) return ConfigError("--rate", key, value, problem);
+        if (key == "direction" && run->direction) return ConfigError("--direction", key, value, problem);
+        if (run->config_file) {
+          bool given = false;
+          try {
+            given = static_cast<bool>(toml::parse_file(*run->config_file).at_path("protocol." + key));
+          } catch (const std::exception&) {  // read once already; unreadable now: not named
+          }
+          if (given) return ConfigError(*run->config_file, "protocol." + key, value, problem);
+        }
         return ConfigError("knitcal run", key, value, problem);
       };
       if (const std::string problem = o.validate(); !problem.empty())

@@ -17,7 +17,15 @@ inline std::string printable(const std::string& value) {
   static const char* hex = "0123456789abcdef";
   std::string out;
   for (size_t i = 0; i < value.size(); ++i) {
-    if (out.size() >= 400) return out + "…";
+    if (out.size() >= 400) {
+      // Cut at a character boundary: drop a UTF-8 sequence left incomplete.
+      size_t lead = out.size() - 1;
+      while (lead > 0 && (static_cast<unsigned char>(out[lead]) & 0xC0) == 0x80) --lead;
+      const auto b = static_cast<unsigned char>(out[lead]);
+      const size_t need = b >= 0xF0 ? 4 : b >= 0xE0 ? 3 : b >= 0xC0 ? 2 : 1;
+      if (out.size() - lead < need) out.resize(lead);
+      return out + "…";
+    }
     const auto c = static_cast<unsigned char>(value[i]);
     if (c < 0x20 || c == 0x7f) {
       out += "\\x";

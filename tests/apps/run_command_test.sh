@@ -47,9 +47,14 @@ check "no elastic term is refused before the run" "[ $rc -eq 2 ] && grep -q 'no 
 "$KNITCAL" run tensile --courses 3 --wales 3 --set max_strain=1e6 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
 check "a max_strain past 10 is refused" "[ $rc -eq 2 ] && grep -q max_strain '$tmp/err' && grep -q 1e+06 '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 "$KNITCAL" run relax --courses 6 --wales 6 --rate 1 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
-check "relax refuses a rate" "[ $rc -eq 2 ] && grep -q rate '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+check "relax refuses a rate" "[ $rc -eq 2 ] && grep -q 'static equilibrium; rate is not used' '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 "$KNITCAL" run relax --courses 6 --wales 6 --direction wale -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
-check "relax refuses a direction" "[ $rc -eq 2 ] && grep -q direction '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+check "relax refuses a direction" "[ $rc -eq 2 ] && grep -q 'has no direction' '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run relax --courses 6 --wales 6 --effects=-sliding -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "relax refuses --effects, which it would ignore" "[ $rc -eq 2 ] && grep -q 'does not apply to it' '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+printf '[protocol]\nload_steps = 3\n' >"$tmp/steps.toml"
+"$KNITCAL" run tensile --courses 2 --wales 3 --config "$tmp/steps.toml" -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "a swatch too short for the pull is not blamed on a protocol file that does not set it" "[ $rc -eq 2 ] && grep -q \"knitcal run: key 'direction'\" '$tmp/err'"
 printf '[protocol]\nbend_gauge_m = 1.0\n' >"$tmp/gauge.toml"
 "$KNITCAL" run bend --courses 3 --wales 3 --config "$tmp/gauge.toml" -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
 check "a gauge this swatch cannot hold names the protocol file and key" "[ $rc -eq 2 ] && grep -q \"gauge.toml: key 'protocol.bend_gauge_m'\" '$tmp/err' && [ ! -e '$tmp/x.h5' ]"

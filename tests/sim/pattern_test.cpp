@@ -88,6 +88,16 @@ TEST(ConfigErrorMessage, EscapesControlBytesInTheValue) {
   EXPECT_EQ(e.value(), std::string("a\0b\x01", 4));  // kept as given
   const ConfigError longer("f", "k", std::string(1000, 'x'), "bad");
   EXPECT_LT(std::string(longer.what()).size(), 450u);
+  // The cut does not split a character: 'é' is two bytes, 300 of them
+  // give 600 bytes, and the shown value ends in whole ones.
+  std::string accents;
+  for (int i = 0; i < 300; ++i) accents += "é";
+  const ConfigError cut("f", "k", "x" + accents, "bad");
+  const std::string w = cut.what();
+  const std::string shown = w.substr(w.find("(got x") + 6);
+  EXPECT_EQ(shown.substr(0, 4), "éé");
+  EXPECT_EQ(shown.substr(shown.size() - 4), "…)") << shown;
+  EXPECT_EQ((shown.size() - 4) % 2, 0u) << "a split 'é'";
 }
 
 }  // namespace

@@ -65,8 +65,8 @@ TEST(SolveGuide, FollowsTheLoadingOfACycleAndPrefersTheLatestReSolve) {
   EXPECT_EQ(g.find(layout, with_value(layout, 0, 1.02), 5), 6);
 }
 
-// The search looks at most 64 states past the last one used: a state
-// further on is not found from far behind it, but is from nearer.
+// The search looks at 64 states, the last one used and the 63 after it: a
+// state further on is not found from far behind it, but is from nearer.
 TEST(SolveGuide, SearchesAWindowOf64StatesPastTheLastOneUsed) {
   const DofLayout layout = layout_with({0});
   SolveGuide g;
