@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
+#include <optional>
 
 #include <toml++/toml.h>
 
@@ -54,6 +56,31 @@ ProtocolProgress stderr_progress(const std::string& name) {
 
 }  // namespace
 
+namespace {
+
+// Keys that one protocol alone reads: given to another, they would be
+// ignored, so `knitcal run` refuses them (a key every protocol can read,
+// such as load_steps or tolerance, is not listed).
+std::optional<ProtocolKind> owner_of(const std::string& key) {
+  static const std::map<std::string, ProtocolKind> owners = {
+      {"turn_at_max_strain", ProtocolKind::Tensile},  {"regimes", ProtocolKind::Tensile},
+      {"shear_angle_deg", ProtocolKind::Shear},       {"constant_pretension", ProtocolKind::Shear},
+      {"pretension_N_per_m", ProtocolKind::Shear},    {"pretension_tolerance", ProtocolKind::Shear},
+      {"kes.g_from_deg", ProtocolKind::Shear},        {"kes.g_to_deg", ProtocolKind::Shear},
+      {"kes.hg_at_deg", ProtocolKind::Shear},         {"kes.hg5_at_deg", ProtocolKind::Shear},
+      {"max_curvature_per_m", ProtocolKind::Bend},    {"bend_gauge_m", ProtocolKind::Bend},
+      {"kes.b_from_per_m", ProtocolKind::Bend},       {"kes.b_to_per_m", ProtocolKind::Bend},
+      {"kes.hb_at_per_m", ProtocolKind::Bend},        {"release_strain", ProtocolKind::Release},
+      {"hold_s", ProtocolKind::Release},              {"recovery_s", ProtocolKind::Release},
+      {"swing_amplitude_m", ProtocolKind::Swing},     {"swing_s", ProtocolKind::Swing},
+  };
+  const auto it = owners.find(key);
+  if (it == owners.end()) return std::nullopt;
+  return it->second;
+}
+
+}  // namespace
+
 void register_run(CLI::App& app) {
   auto* cmd = app.add_subcommand("run", "run a swatch protocol: tensile, shear, bend, release, relax or swing");
   auto flags = std::make_shared<SwatchFlags>();
@@ -86,7 +113,30 @@ void register_run(CLI::App& app) {
         throw ConfigError("--direction", "direction", *run->direction, "the relax protocol has no direction (a free patch)");
       if (run->direction) o.direction = parse_direction(*run->direction, "--direction", "direction");
       if (run->rate) set_protocol_option(o, "rate=" + *run->rate);
+      // A key of another protocol, from the protocol file or a --set.
+      auto refuse_foreign = [&](const std::string& source, const std::string& key, const std::string& shown,
+                                const std::string& value) {
+        if (const auto owner = owner_of(key); owner && *owner != command_kind)
+          throw ConfigError(source, shown, value,
+                            "only the " + to_string(*owner) + " protocol uses this key; `knitcal run " +
+                                run->protocol + "` would ignore it");
+      };
+      if (run->config_file) {
+        const toml::table file = toml::parse_file(*run->config_file);  // read once already: it parses
+        if (const toml::table* t = file["protocol"].as_table())
+          for (const auto& [k, v] : *t) {
+            if (const toml::table* kes = v.as_table(); kes && k.str() == "kes") {
+              for (const auto& [kk, vv] : *kes)
+                refuse_foreign(*run->config_file, "kes." + std::string(kk.str()),
+                               "protocol.kes." + std::string(kk.str()), "");
+            } else {
+              refuse_foreign(*run->config_file, std::string(k.str()), "protocol." + std::string(k.str()), "");
+            }
+          }
+      }
       for (const std::string& s : run->sets) {
+        const auto eq = s.find('=');
+        if (eq != std::string::npos) refuse_foreign("--set", s.substr(0, eq), s.substr(0, eq), s.substr(eq + 1));
         set_protocol_option(o, s);
         if (o.kind != command_kind)
           throw ConfigError("--set", "protocol", to_string(o.kind),
