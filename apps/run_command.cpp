@@ -136,7 +136,16 @@ void register_run(CLI::App& app) {
       }
       for (const std::string& s : run->sets) {
         const auto eq = s.find('=');
-        if (eq != std::string::npos) refuse_foreign("--set", s.substr(0, eq), s.substr(0, eq), s.substr(eq + 1));
+        if (eq != std::string::npos) {
+          const std::string key = s.substr(0, eq), value = s.substr(eq + 1);
+          refuse_foreign("--set", key, key, value);
+          if ((key == "direction" && run->direction) || (key == "rate" && run->rate))
+            throw ConfigError("--set", key, value,
+                              "also given as --" + key + " " + (key == "rate" ? *run->rate : *run->direction) +
+                                  "; give it once");
+          if (key == "direction" && o.kind == ProtocolKind::Relax)
+            throw ConfigError("--set", key, value, "the relax protocol has no direction (a free patch)");
+        }
         set_protocol_option(o, s);
         if (o.kind != command_kind)
           throw ConfigError("--set", "protocol", to_string(o.kind),

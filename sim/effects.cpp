@@ -1,5 +1,6 @@
 #include "sim/effects.hpp"
 
+#include <map>
 #include <sstream>
 
 #include "sim/errors.hpp"
@@ -78,9 +79,13 @@ void Effects::apply(const std::string& spec, const std::string& source, const st
   }
   std::string known;
   for (const auto& n : names()) known += (known.empty() ? "" : ", ") + n;
+  std::map<std::string, bool> given;  // each named effect's sign, to refuse "+x,-x"
   for (const auto& it : items) {
     const bool on = it[0] != '-';
     const std::string name = (it[0] == '+' || it[0] == '-') ? it.substr(1) : it;
+    if (const auto g = given.find(name); g != given.end() && g->second != on)
+      throw ConfigError(source, key, spec, "'" + name + "' is both switched on and off; give it once");
+    given[name] = on;
     if (name == "all" || name == "none") {
       const bool value = (name == "all") == on;
       for (const auto& n : names()) set(n, value);

@@ -52,6 +52,8 @@ check "relax refuses a rate" "[ $rc -eq 2 ] && grep -q 'static equilibrium; rate
 check "relax refuses a direction" "[ $rc -eq 2 ] && grep -q 'has no direction' '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 "$KNITCAL" run relax --courses 6 --wales 6 --effects=-sliding -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
 check "relax refuses --effects, which it would ignore" "[ $rc -eq 2 ] && grep -q 'does not apply to it' '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
+"$KNITCAL" run tensile --courses 3 --wales 3 --direction course --set direction=wale -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
+check "--direction and --set direction= together are refused" "[ $rc -eq 2 ] && grep -q 'also given as --direction course' '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 "$KNITCAL" run tensile --courses 3 --wales 3 --set shear_angle_deg=8 -o "$tmp/x.h5" 2>"$tmp/err"; rc=$?
 check "a shear key for run tensile is refused, not ignored" "[ $rc -eq 2 ] && grep -q \"key 'shear_angle_deg': only the shear protocol uses this key\" '$tmp/err' && [ ! -e '$tmp/x.h5' ]"
 printf '[protocol]\nload_steps = 3\n[protocol.kes]\nhb_at_per_m = 5\n' >"$tmp/kes.toml"

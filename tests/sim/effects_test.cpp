@@ -40,6 +40,20 @@ TEST(Effects, UnknownNameIsAnError) {
   EXPECT_THROW(e.apply(""), ConfigError);
 }
 
+// One effect both on and off in one list is a contradiction, not "the last
+// wins"; all/none followed by single effects is how a list is built.
+TEST(Effects, AnEffectBothOnAndOffIsAnError) {
+  Effects e;
+  try {
+    e.apply("+friction,-friction", "--effects", "effects");
+    FAIL();
+  } catch (const ConfigError& err) {
+    EXPECT_NE(std::string(err.what()).find("'friction' is both switched on and off"), std::string::npos) << err.what();
+  }
+  e.apply("-all,+stretch,+stretch");
+  EXPECT_EQ(e.to_string(), "stretch");
+}
+
 TEST(DofLayout, SlidingOffAllocatesNoArcDofsAndClampsPrescribe) {
   const Topology t = build_topology(parse_pattern("garter"), 4, 4);
   Effects off = Effects::all();
