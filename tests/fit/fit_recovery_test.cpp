@@ -294,6 +294,18 @@ TEST(FitRecovery, CovarianceUsesAnalyticSensitivitiesWhereTheTargetsAdmitThem) {
   fs::remove(out);
   EXPECT_NE(fit_json(c).find("\"std_jacobian\": \"central\""), std::string::npos);
   EXPECT_NE(fit_json(c).find("\"std_reliable\": "), std::string::npos);
+  // With guided differences the covariance's sensitivity runs follow the
+  // centre's recorded equilibria too, and their guided solves are counted:
+  // "auto" (those runs) counts more than "fit" (none), and still retraces
+  // the centre's curve (its columns stay analytic).
+  FitProblem guided = pb, guided_own = own;
+  guided.options.guided_differences = guided_own.options.guided_differences = true;
+  const FitResult ga = run_fit(guided, once), gc = run_fit(guided_own, once);
+  std::printf("[measured] guided solves at the start: %d with the covariance's sensitivity runs, %d without\n",
+              ga.guided_solves, gc.guided_solves);
+  EXPECT_GT(gc.guided_solves, 0);
+  EXPECT_GT(ga.guided_solves, gc.guided_solves);
+  EXPECT_EQ(ga.std_jacobian, (std::vector<std::string>{"analytic", "analytic"}));
 
   // Quasi-static and dynamic targets: k_b and k_w mix both sources, β only
   // has central differences.
