@@ -251,8 +251,13 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
     // hand where the force rises from the noise, and the pulls in
     // ../shared/data/real start between −1.2 % and 0 strain.
     constexpr double kZeroStrainSlack = 0.015;
+    constexpr double kMaxStrain = 10;  // ProtocolOptions::validate's bound on max_strain
     const std::string target_name = "target \"" + t.name + "\": ";
     for (double x : t.x) {
+      if (x > kMaxStrain)
+        r.fail("curve", t.curve_path + ", strain " + format_double(x),
+               target_name + "a tensile curve's strain must be at most " + format_double(kMaxStrain) +
+                   " (1000 %, the protocol's limit); crop it with x_max");
       if (x < -kZeroStrainSlack)
         r.fail("curve", t.curve_path + ", strain " + format_double(x),
                target_name + "a tensile curve's strain must be ≥ 0 (within −" + format_double(kZeroStrainSlack) +
@@ -271,7 +276,7 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
     // strain 0 is then small but not zero). force_headroom = h instead sets
     // max_force = h · max |y| (a zero-force mount; a far too stiff candidate
     // then stops early and its curve is extrapolated).
-    if (!given.count("max_strain")) o.max_strain = xmax * (1 + 1e-9);
+    if (!given.count("max_strain")) o.max_strain = std::min(xmax * (1 + 1e-9), kMaxStrain);
     if (!given.count("max_force_N_per_m")) {
       o.max_force_N_per_m = headroom ? *headroom * mx : 1e9;
       if (!o.kes_max_force_set) o.kes.max_force_N_per_m = o.max_force_N_per_m;

@@ -363,6 +363,13 @@ TEST_F(FitConfig, TensileSamplesOutsideTheRunsStrainRange) {
   EXPECT_EQ(load(base(kb(), target("good.csv", "set = [\"max_strain=0.3\"]\n"))).targets[0].x.size(), 4u);
   EXPECT_EQ(load(base(kb(), target("good.csv", "set = [\"max_strain=0.4\"]\nx_max = 0.25\n"))).targets[0].x.size(),
             3u);
+  // Past the protocol's own limit of 10 (1000 %) the curve is named, not a
+  // max_strain the file never gave; a curve ending at 10 itself is run to 10.
+  write("far.csv", "strain,force_N_per_m\n1,1\n5,2\n12,4\n");
+  expect_error(base(kb(), target("far.csv")), "targets[0].curve",
+               {"target \"t\"", "far.csv", "strain 12", "at most 10", "x_max"});
+  write("ten.csv", "strain,force_N_per_m\n1,1\n5,2\n10,4\n");
+  EXPECT_EQ(load(base(kb(), target("ten.csv"))).targets[0].protocol.max_strain, 10.0);
 }
 
 // A bound the material refuses is an error of the fit file, found when it
