@@ -85,8 +85,10 @@ void register_bench_protocols(CLI::App& bench) {
         // The options checked before the table's header is printed.
         ProtocolOptions o;
         for (const std::string& s : c.sets) set_protocol_option(o, s);
-        if (const std::string problem = o.validate(); !problem.empty())
-          throw ConfigError("--load-steps", problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
+        if (const std::string problem = o.validate(); !problem.empty()) {
+          const OptionProblem p = split_option_problem(problem);
+          throw ConfigError("--load-steps", p.key, "", p.problem);
+        }
         cases.push_back(c);
       }
       if (cases.empty()) throw ConfigError("--protocols", "protocols", *protocols, "empty list");

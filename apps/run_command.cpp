@@ -99,6 +99,9 @@ void register_run(CLI::App& app) {
     set_selected([flags, run] {
       ProtocolOptions o;
       if (run->config_file) o = load_protocol_file(*run->config_file);
+      // The file's own keys (it has just been read and checked), for the
+      // refusals and messages below.
+      const toml::table file = run->config_file ? toml::parse_file(*run->config_file) : toml::table{};
       const ProtocolKind file_kind = o.kind;
       o.kind = parse_protocol(run->protocol, "knitcal run", "protocol");  // the command names the protocol
       const ProtocolKind command_kind = o.kind;
@@ -122,7 +125,6 @@ void register_run(CLI::App& app) {
                                 run->protocol + "` would ignore it");
       };
       if (run->config_file) {
-        const toml::table file = toml::parse_file(*run->config_file);  // read once already: it parses
         if (const toml::table* t = file["protocol"].as_table())
           for (const auto& [k, v] : *t) {
             if (const toml::table* kes = v.as_table(); kes && k.str() == "kes") {
@@ -151,26 +153,22 @@ void register_run(CLI::App& app) {
           throw ConfigError("--set", "protocol", to_string(o.kind),
                             "the command runs `knitcal run " + run->protocol + "`; another protocol cannot be set");
       }
-      // A bad protocol value, named by where it came from: the last --set
-      // of the key, else --rate or --direction, else the protocol file when
-      // it gives the key (as protocol.KEY), else the defaults or the swatch.
-      auto bad_value = [run](const std::string& key, const std::string& value, const std::string& problem) {
+      // A bad protocol value, named by where it came from: a --set of the
+      // key, else --rate or --direction, else the protocol file when it
+      // gives the key (as protocol.KEY), else the defaults or the swatch.
+      auto bad_value = [run, &file](const std::string& key, const std::string& value, const std::string& problem) {
         for (const std::string& s : run->sets)
           if (s.rfind(key + "=", 0) == 0) return ConfigError("--set", key, value, problem);
         if (key == "rate" && run->rate) return ConfigError("--rate", key, value, problem);
         if (key == "direction" && run->direction) return ConfigError("--direction", key, value, problem);
-        if (run->config_file) {
-          bool given = false;
-          try {
-            given = static_cast<bool>(toml::parse_file(*run->config_file).at_path("protocol." + key));
-          } catch (const std::exception&) {  // read once already; unreadable now: not named
-          }
-          if (given) return ConfigError(*run->config_file, "protocol." + key, value, problem);
-        }
+        if (run->config_file && file.at_path("protocol." + key))
+          return ConfigError(*run->config_file, "protocol." + key, value, problem);
         return ConfigError("knitcal run", key, value, problem);
       };
-      if (const std::string problem = o.validate(); !problem.empty())
-        throw bad_value(problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
+      if (const std::string problem = o.validate(); !problem.empty()) {
+        const OptionProblem p = split_option_problem(problem);
+        throw bad_value(p.key, "", p.problem);
+      }
       if (!run->loop_shape_out.empty() && o.kind != ProtocolKind::Relax)
         throw ConfigError("--loop-shape-out", "loop_shape_out", run->loop_shape_out,
                           "only the relax protocol measures a loop shape");

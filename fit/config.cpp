@@ -315,8 +315,10 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
              "the let-go deflection (the swing's amplitude when set gives none) must be in (0, 0.1] m");
     o.swing_amplitude_m = b.y[at0];
   }
-  if (const std::string problem = o.validate(); !problem.empty())
-    r.fail("protocol." + problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
+  if (const std::string problem = o.validate(); !problem.empty()) {
+    const OptionProblem p = split_option_problem(problem);
+    r.fail("protocol." + p.key, "", p.problem);
+  }
   return t;
 }
 

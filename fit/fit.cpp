@@ -414,7 +414,7 @@ class Evaluator {
       for (Job& job : jobs) job.follow = e->guide(job.target);
       try {
         runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
-        count_guided(jobs, runs);
+        count_guided(runs);
       } catch (const std::exception& ex) {
         say(std::string("fit: covariance: the sensitivity runs failed (") + ex.what() +
             "); the central differences are kept");
@@ -540,7 +540,7 @@ class Evaluator {
       e->guides.clear();
       for (int t = 0; t < T; ++t) e->guides.push_back(runs[job_of[t]].guide);
     }
-    count_guided(jobs, runs);
+    count_guided(runs);
     // Residuals of target t at point k into r (zero change when skipped).
     auto fill = [&](size_t k, int t, Eigen::VectorXd& r) {
       const TargetSpec& ts = pb_.targets[t];
@@ -631,13 +631,13 @@ class Evaluator {
   }
 
  private:
-  // Adds the guided runs' guided solves and fallbacks to the totals.
-  void count_guided(const std::vector<Job>& jobs, const std::vector<TargetRun>& runs) {
-    for (size_t i = 0; i < jobs.size(); ++i)
-      if (jobs[i].after >= 0 || jobs[i].follow) {
-        guided_solves_ += runs[i].guided_solves;
-        guide_fallbacks_ += runs[i].guide_fallbacks;
-      }
+  // Adds the runs' guided solves and fallbacks to the totals (a run with
+  // no guide to follow has none).
+  void count_guided(const std::vector<TargetRun>& runs) {
+    for (const TargetRun& run : runs) {
+      guided_solves_ += run.guided_solves;
+      guide_fallbacks_ += run.guide_fallbacks;
+    }
   }
 
   // Residuals and Jacobian from one run per target at θ, each with the

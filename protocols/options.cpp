@@ -229,6 +229,12 @@ void read_table(ProtocolOptions& o, const toml::table& table, const std::string&
 
 }  // namespace
 
+OptionProblem split_option_problem(const std::string& text) {
+  const auto colon = text.find(": ");
+  if (colon == std::string::npos) return {"", text};
+  return {text.substr(0, colon), text.substr(colon + 2)};
+}
+
 std::string ProtocolOptions::validate() const {
   std::ostringstream o;
   auto positive = [&](const char* key, double v) {
@@ -312,8 +318,8 @@ ProtocolOptions parse_protocol_toml(const std::string& text, const std::string& 
       throw ConfigError(source, std::string(k.str()), "", "unknown table; a protocol file holds [protocol]");
   read_table(o, *table, "", source);
   if (const std::string problem = o.validate(); !problem.empty()) {
-    const std::string key = problem.substr(0, problem.find(':'));
-    throw ConfigError(source, "protocol." + key, "", problem.substr(problem.find(':') + 2));
+    const OptionProblem p = split_option_problem(problem);
+    throw ConfigError(source, "protocol." + p.key, "", p.problem);
   }
   return o;
 }

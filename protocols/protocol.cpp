@@ -699,11 +699,11 @@ void run_tensile(Rig& rig, ProtocolResult& r, const Progress& progress) {
 // starts from the normal position extrapolated along the path (linearly in
 // the squared angle, by at most kMaxNormalStep of the separation). Within a
 // load step the normal offset moves in proportion to the path parameter, so
-// a halved step takes its share of it. Quasi-statically each correction re-solves from the step's
-// solution with the anchors as they were before the step, so friction
-// still projects once per load step (a correction that fails is undone and
-// halved); in a dynamic run (rate) the load step is retaken from its start
-// (Simulator::Snapshot) with the corrected place. Without
+// a halved step takes its share of it. Quasi-statically each correction
+// re-solves from the step's solution with the anchors as they were before
+// the step, so friction still projects once per load step (a correction
+// that fails is undone and halved); in a dynamic run (rate) the load step
+// is retaken from its start (Simulator::Snapshot) with the corrected place. Without
 // constant_pretension the separation reached at pre-tension is held and T
 // drifts (the specimen lengthens by 1/cos φ − 1).
 constexpr int kMaxTensionCorrections = 8;
@@ -1216,8 +1216,10 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
                             const ProtocolOptions& options, const ProtocolProgress& progress_fn,
                             ProtocolGuide guide) {
   const auto t0 = Clock::now();
-  if (const std::string problem = options.validate(); !problem.empty())
-    throw ConfigError("protocol", problem.substr(0, problem.find(':')), "", problem.substr(problem.find(':') + 2));
+  if (const std::string problem = options.validate(); !problem.empty()) {
+    const OptionProblem p = split_option_problem(problem);
+    throw ConfigError("protocol", p.key, "", p.problem);
+  }
   if (const std::string problem = material.validate(); !problem.empty()) throw InputError("material: " + problem);
   ProtocolResult r;
   r.options = options;

@@ -135,6 +135,13 @@ struct ProtocolOptions {
   std::string validate() const;               // empty when valid
 };
 
+// validate()'s "key: what is wrong", split into the key and the problem
+// (no colon: an empty key and the whole text).
+struct OptionProblem {
+  std::string key, problem;
+};
+OptionProblem split_option_problem(const std::string& text);
+
 // Reads a [protocol] table (the keys above; "kes" a sub-table). Throws
 // ConfigError naming the file, key and value.
 ProtocolOptions load_protocol_file(const std::string& path);
