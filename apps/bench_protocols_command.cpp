@@ -81,13 +81,25 @@ void register_bench_protocols(CLI::App& bench) {
           c.sets.push_back("hold_s=0.01");
         }
         if (name == "bend" && spec.courses > 5) c.sets.push_back("max_curvature_per_m=150");
-        parse_protocol(name, "--protocols", "protocols");
-        // The options checked before the table's header is printed.
+        const ProtocolKind kind = parse_protocol(name, "--protocols", "protocols");
+        if (kind == ProtocolKind::Relax || kind == ProtocolKind::Swing)
+          throw ConfigError("--protocols", "protocols", name,
+                            kind == ProtocolKind::Relax
+                                ? "relax has no curve to compare; known here: tensile, shear, bend, release"
+                                : "swing declares every effect, so nothing is dropped to compare; known here: "
+                                  "tensile, shear, bend, release");
+        // The options checked before the table's header is printed: the
+        // only one the user sets is --load-steps; the rest are this bench's.
         ProtocolOptions o;
         for (const std::string& s : c.sets) set_protocol_option(o, s);
         if (const std::string problem = o.validate(); !problem.empty()) {
           const OptionProblem p = split_option_problem(problem);
-          throw ConfigError("--load-steps", p.key, "", p.problem);
+          throw ConfigError(p.key == "load_steps" ? "--load-steps" : "bench protocols", p.key, "", p.problem);
+        }
+        try {
+          check_protocol_fits_swatch(spec, o);
+        } catch (const ConfigError& e) {
+          throw ConfigError("bench protocols " + name, e.key(), e.value(), e.problem());
         }
         cases.push_back(c);
       }

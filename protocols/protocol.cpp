@@ -1206,6 +1206,46 @@ std::optional<SizeProblem> relax_size_problem(const SwatchSpec& spec) {
   return std::nullopt;
 }
 
+void check_protocol_fits_swatch(const SwatchSpec& spec, const ProtocolOptions& options) {
+  if (options.kind == ProtocolKind::Relax) {
+    if (const auto p = relax_size_problem(spec)) throw ConfigError("swatch", p->key, p->value, p->problem);
+    return;
+  }
+  const int along = loops_along(spec, options);
+  if (along < 3)
+    throw ConfigError("protocol", "direction", to_string(options.direction),
+                      "the swatch needs at least 3 loops along the pull (clamp, free, clamp); it has " +
+                          std::to_string(along));
+  if (options.kind == ProtocolKind::Bend) {
+    // The clamps grip whole rows of loops, so the free length is the
+    // requested gauge rounded to the swatch's loops (within one pitch; the
+    // one used is recorded, ProtocolResult::bend_gauge_effective_m). A gauge
+    // more than a pitch outside what the swatch allows is not rounded but
+    // refused: the curve would belong to another specimen.
+    const auto [lo, hi] = bend_gauge_range(spec, options);
+    const double pitch = pitch_along(spec, options);
+    if (options.bend_gauge_m < lo - pitch || options.bend_gauge_m > hi + pitch) {
+      char range[400];
+      std::snprintf(range, sizeof range,
+                    "must be within one loop of the free lengths this %d × %d swatch allows between the "
+                    "bending clamps, %.3g to %.3g mm (%d loops of %.3g mm along the %s; the clamps grip whole "
+                    "loops)",
+                    spec.courses, spec.wales, lo * 1e3, hi * 1e3, along, pitch * 1e3,
+                    to_string(options.direction).c_str());
+      char value[32];
+      std::snprintf(value, sizeof value, "%.6g", options.bend_gauge_m);
+      throw ConfigError("protocol", "bend_gauge_m", value, range);
+    }
+    // The arc between the clamps' centroids must turn by less than π.
+    const int depth = clamp_depth(spec, options);
+    const double l = (along - 2 * depth + 1) * pitch_along(spec, options);
+    if (options.max_curvature_per_m * l > M_PI)
+      throw ConfigError("protocol", "max_curvature_per_m", std::to_string(options.max_curvature_per_m),
+                        "turns the " + std::to_string(l * 1e3) + " mm between the clamps by more than π; use a "
+                        "smaller curvature or a smaller bend_gauge_m");
+  }
+}
+
 SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material, const ProtocolOptions& options) {
   if (!options.compensate || options.kind == ProtocolKind::Relax) return spec;
   const RestShapeResult rs = compensate_rest_shape(spec, material);
@@ -1232,7 +1272,7 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
     ro.patch_courses = spec_in.courses;
     ro.patch_wales = spec_in.wales;
     // The patch is the swatch itself: name its keys, not the patch's.
-    if (const auto p = relax_size_problem(spec_in)) throw ConfigError("swatch", p->key, p->value, p->problem);
+    check_protocol_fits_swatch(spec_in, options);
     ro.tolerance = options.tolerance;
     progress(0.0, "relaxing");
     const RestShapeResult rs = compensate_rest_shape(spec_in, material, ro);
@@ -1255,39 +1295,7 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
     return r;
   }
 
-  const int along = loops_along(spec_in, options);
-  if (along < 3)
-    throw ConfigError("protocol", "direction", to_string(options.direction),
-                      "the swatch needs at least 3 loops along the pull (clamp, free, clamp); it has " +
-                          std::to_string(along));
-  if (options.kind == ProtocolKind::Bend) {
-    // The clamps grip whole rows of loops, so the free length is the
-    // requested gauge rounded to the swatch's loops (within one pitch; the
-    // one used is recorded, ProtocolResult::bend_gauge_effective_m). A gauge
-    // more than a pitch outside what the swatch allows is not rounded but
-    // refused: the curve would belong to another specimen.
-    const auto [lo, hi] = bend_gauge_range(spec_in, options);
-    const double pitch = pitch_along(spec_in, options);
-    if (options.bend_gauge_m < lo - pitch || options.bend_gauge_m > hi + pitch) {
-      char range[400];
-      std::snprintf(range, sizeof range,
-                    "must be within one loop of the free lengths this %d × %d swatch allows between the "
-                    "bending clamps, %.3g to %.3g mm (%d loops of %.3g mm along the %s; the clamps grip whole "
-                    "loops)",
-                    spec_in.courses, spec_in.wales, lo * 1e3, hi * 1e3, along, pitch * 1e3,
-                    to_string(options.direction).c_str());
-      char value[32];
-      std::snprintf(value, sizeof value, "%.6g", options.bend_gauge_m);
-      throw ConfigError("protocol", "bend_gauge_m", value, range);
-    }
-    // The arc between the clamps' centroids must turn by less than π.
-    const int depth = clamp_depth(spec_in, options);
-    const double l = (along - 2 * depth + 1) * pitch_along(spec_in, options);
-    if (options.max_curvature_per_m * l > M_PI)
-      throw ConfigError("protocol", "max_curvature_per_m", std::to_string(options.max_curvature_per_m),
-                        "turns the " + std::to_string(l * 1e3) + " mm between the clamps by more than π; use a "
-                        "smaller curvature or a smaller bend_gauge_m");
-  }
+  check_protocol_fits_swatch(spec_in, options);
   if (!options.sensitivities.empty()) {
     // A compensated layout is relaxed with the material: its rest shape
     // depends on k_b, k_w and Y, which the fixed-layout sensitivities omit.

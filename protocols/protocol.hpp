@@ -233,6 +233,13 @@ struct SizeProblem {
 };
 std::optional<SizeProblem> relax_size_problem(const SwatchSpec& spec);
 
+// Throws ConfigError (source "protocol", or "swatch" for relax's size) when
+// the options cannot run on this swatch: too few loops along the pull, a
+// bending gauge or curvature the swatch cannot take, a relax patch too small.
+// run_protocol checks it first; a caller that must refuse before any output
+// (a table's header) calls it itself.
+void check_protocol_fits_swatch(const SwatchSpec& spec, const ProtocolOptions& options);
+
 // The material the rig simulates: the given one, with gravity across the
 // swatch plane (0, 0, −|g|) on a horizontal rig (ProtocolOptions::horizontal_rig).
 Material protocol_material(const Material& material, const ProtocolOptions& options);

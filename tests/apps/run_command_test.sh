@@ -88,4 +88,14 @@ if command -v h5dump >/dev/null; then
   check "bending's free length is a root attribute" "h5dump -a /bend_gauge_m_effective '$tmp/b.h5' | grep -q 0.00"
 fi
 
+# `bench protocols` refuses before printing its table's header.
+"$KNITCAL" bench protocols --load-steps 1 >"$tmp/bp.out" 2>"$tmp/err"; rc=$?
+check "bench protocols: too few load steps names --load-steps, prints nothing" "[ $rc -eq 2 ] && grep -q -- \"--load-steps: key 'load_steps'\" '$tmp/err' && [ ! -s '$tmp/bp.out' ]"
+"$KNITCAL" bench protocols --protocols tensile,bend --courses 3 --wales 4 >"$tmp/bp.out" 2>"$tmp/err"; rc=$?
+check "bench protocols: a swatch one protocol cannot bend is refused before any run" "[ $rc -eq 2 ] && grep -q 'bench protocols bend' '$tmp/err' && grep -q bend_gauge_m '$tmp/err' && [ ! -s '$tmp/bp.out' ]"
+for p in relax swing; do
+  "$KNITCAL" bench protocols --protocols "$p" >"$tmp/bp.out" 2>"$tmp/err"; rc=$?
+  check "bench protocols: $p has nothing to compare and is refused" "[ $rc -eq 2 ] && grep -q '(got $p)' '$tmp/err' && [ ! -s '$tmp/bp.out' ]"
+done
+
 exit $fail
