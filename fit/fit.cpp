@@ -5,23 +5,19 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <deque>
 #include <filesystem>
 #include <memory>
-#include <mutex>
 #include <stdexcept>
-#include <thread>
-
-#include <omp.h>
 
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
 #include <ceres/covariance.h>
 
+#include "fit/job_queue.hpp"
 #include "sim/errors.hpp"
 #include "sim/hdf5_io.hpp"
 
@@ -216,13 +212,12 @@ TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& 
   return out;
 }
 
-// Runs jobs (material, target) on `threads` threads. With more than one
-// thread every run is kept to one OpenMP thread: two runs side by side use
-// the two cores better than one run's parallel assembly (small swatches
-// assemble serially anyway). A job with `after` ≥ 0 waits for that job of
-// the same batch and follows the guide it recorded (guided differences: a
-// perturbed run starts once its own target's centre is done, while the
-// other thread goes on with other targets).
+// Runs jobs (material, target) on `threads` threads (fit/job_queue.hpp). A
+// job with `after` ≥ 0 waits for that job of the same batch and follows the
+// guide it recorded (guided differences: a perturbed run starts once its own
+// target's centre is done, while the other thread goes on with other
+// targets). Once a centre has failed the point cannot be scored, and the
+// perturbed runs not yet started are skipped (failed, "not run").
 struct Job {
   Material material;
   int target = 0;
@@ -230,66 +225,28 @@ struct Job {
   std::shared_ptr<const SolveGuide> follow;  // start the static solves from this run's (may be null)
   bool record = false;                       // record this run's static solves (TargetRun::guide)
   int after = -1;                            // follow this job's recorded guide once it is done
+  bool centre = false;                       // the point's own run of its target
 };
 
 std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<Job>& jobs, int threads,
                                std::atomic<int>& counter) {
-  for (size_t i = 0; i < jobs.size(); ++i)
-    if (jobs[i].after >= static_cast<int>(i))
-      throw std::logic_error("run_all: job " + std::to_string(i) + " waits for job " + std::to_string(jobs[i].after) +
-                             ", which is not before it");
+  std::vector<QueuedJob> queue;
+  for (const Job& job : jobs) queue.push_back(QueuedJob{job.after, job.centre});
   std::vector<TargetRun> out(jobs.size());
-  std::vector<char> started(jobs.size(), 0), done(jobs.size(), 0);
-  std::mutex mutex;
-  std::condition_variable finished;
-  std::exception_ptr error;
-  // Under the lock: the first job not started whose prerequisite is done;
-  // −1 when every job has started, −2 when the rest wait for running ones.
-  auto next_job = [&]() -> long {
-    bool waiting = false;
-    for (size_t i = 0; i < jobs.size(); ++i) {
-      if (started[i]) continue;
-      const int a = jobs[i].after;
-      if (a < 0 || done[static_cast<size_t>(a)]) return static_cast<long>(i);
-      waiting = true;
+  // out[after] is complete before `after` counts as done (run_queue's lock).
+  const std::vector<JobOutcome> outcome = run_queue(queue, threads, [&](std::size_t i) {
+    const Job& job = jobs[i];
+    const SolveGuide* follow = job.after >= 0 ? out[job.after].guide.get() : job.follow.get();
+    out[i] = run_target(pb, pb.targets[job.target], job.material, job.families, follow, job.record);
+    ++counter;
+    return out[i].failed;
+  });
+  for (size_t i = 0; i < jobs.size(); ++i)
+    if (outcome[i] == JobOutcome::Skipped) {
+      out[i].failed = true;
+      out[i].complete = false;
+      out[i].failure = "not run: a centre run of this point failed";
     }
-    return waiting ? -2 : -1;
-  };
-  auto worker = [&](bool limit_omp) {
-    if (limit_omp) omp_set_num_threads(1);
-    std::unique_lock<std::mutex> lock(mutex);
-    while (true) {
-      long i;
-      while ((i = next_job()) == -2) finished.wait(lock);
-      if (i < 0) return;
-      started[i] = 1;
-      Job job = jobs[i];
-      if (job.after >= 0) job.follow = out[job.after].guide;
-      lock.unlock();
-      TargetRun run;
-      std::exception_ptr failure;
-      try {
-        run = run_target(pb, pb.targets[job.target], job.material, job.families, job.follow.get(), job.record);
-        ++counter;
-      } catch (...) {
-        failure = std::current_exception();
-      }
-      lock.lock();
-      out[i] = std::move(run);
-      if (failure && !error) error = failure;
-      done[i] = 1;
-      finished.notify_all();
-    }
-  };
-  const int n = std::max(1, std::min<int>(threads, static_cast<int>(jobs.size())));
-  if (n == 1) {
-    worker(false);
-  } else {
-    std::vector<std::thread> pool;
-    for (int k = 0; k < n; ++k) pool.emplace_back(worker, true);
-    for (auto& th : pool) th.join();
-  }
-  if (error) std::rethrow_exception(error);
   return out;
 }
 
@@ -528,6 +485,7 @@ class Evaluator {
         if (!centre && !parameter_affects(pb_.targets[t], pb_.parameters[j].id)) continue;
         job_of[k * T + t] = static_cast<int>(jobs.size());
         Job job{m, t, {}, nullptr, centre && guided};
+        job.centre = centre;
         if (guided && !centre) {
           if (need_r) job.after = job_of[t];
           else job.follow = e->guide(t);
@@ -621,7 +579,8 @@ class Evaluator {
         e->gap.col(j) = ((a - e->r) / hp - (e->r - b) / hm).cwiseAbs();
         if (central > 0) e->roughness[j] = e->gap.col(j).maxCoeff() / central;
       }
-      if (log_)
+      // (A failed centre was reported above; its perturbed runs were not run.)
+      if (log_ && e->failure.empty())
         for (int j = 0; j < p; ++j)
           if (!e->note[j].empty()) log_("fit: Jacobian at " + describe(theta) + ", column " + pb_.parameters[j].name + ": " + e->note[j]);
     }

@@ -137,6 +137,19 @@ TEST_F(FitRun, FailedSimulationAtTheStartStopsTheFitAndSaysWhy) {
   // What can be written is written.
   write_fit_result(path("out.h5"), pb, r, "test");
   EXPECT_EQ(h5::File::open(path("out.h5")).read_attr_string("/fit", "message"), r.message);
+  // Once the centre has failed the point cannot be scored, so the perturbed
+  // runs of k_b's column not yet started are skipped (fit/job_queue.hpp):
+  // on two threads one runs beside the centre, on one thread none; with
+  // guided differences none, as they wait for the centre's recorded solves.
+  EXPECT_LT(r.simulations, 3);
+  FitProblem serial = pb;
+  serial.options.threads = 1;
+  EXPECT_EQ(run_fit(serial, FitRunOptions{}).simulations, 1);
+  FitProblem guided = pb;
+  guided.options.guided_differences = true;
+  const FitResult g = run_fit(guided, FitRunOptions{});
+  EXPECT_TRUE(g.start_failed);
+  EXPECT_EQ(g.simulations, 1);
 }
 
 // A candidate whose simulation fails is rejected, never accepted. Two
