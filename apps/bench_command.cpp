@@ -71,6 +71,7 @@ void register_bench(CLI::App& app) {
   auto json = std::make_shared<bool>(false);
   auto reuse_iterations = std::make_shared<int>(LinearSolverOptions{}.reuse_max_iterations);
   auto projection = std::make_shared<std::string>("adaptive");
+  auto forcing = std::make_shared<double>(NewtonOptions{}.linear_forcing);
   step->add_option("--loops", *loops, "comma list of approximate loop counts");
   step->add_option("--warmup", *warmup, "untimed steps first, so the swatch is in motion");
   step->add_option("--steps", *timed, "timed steps per size and scheme (the median is reported)");
@@ -79,6 +80,9 @@ void register_bench(CLI::App& app) {
   step->add_option("--projection", *projection, "PSD projection of term Hessians: adaptive, always, never, or shifted (exact Hessian, Levenberg–Marquardt shift)");
   step->add_option("--reuse-iterations", *reuse_iterations,
                    "reuse: CG iterations after which the current matrix is factorised");
+  step->add_option("--linear-forcing", *forcing,
+                   "CG's relative tolerance on a Newton step's first solve (Eisenstat–Walker after it; 0: the "
+                   "solver's 1e-8)");
   step->add_flag("--json", *json, "one JSON object per size and scheme on stdout");
   register_bench_protocols(*bench);
   bench->require_subcommand(1);
@@ -105,6 +109,10 @@ void register_bench(CLI::App& app) {
       linear.reuse_max_iterations = *reuse_iterations;
       if (const std::string e = linear.validate(); !e.empty())
         throw ConfigError("--reuse-iterations", "reuse_iterations", std::to_string(*reuse_iterations), e);
+      NewtonOptions newton;
+      newton.linear_forcing = *forcing;
+      if (const std::string e = newton.validate(); !e.empty())
+        throw ConfigError("--linear-forcing", "linear_forcing", "", e);
       if (!*json)
         std::printf("%8s %9s %-10s %14s %8s %10s %10s %10s %8s %-8s %s %s %s\n", "loops", "dofs", "scheme",
                     "us/dof/step", "newton", "assembly", "solve", "step", "rss_MB", "solver",
@@ -122,6 +130,7 @@ void register_bench(CLI::App& app) {
           opt.newton.single_step = scheme == "linearised";
           opt.newton.projection = projection_kind;
           opt.newton.linear = linear;
+          opt.newton.linear_forcing = newton.linear_forcing;
           Simulator sim(model, opt);
           sim.layout_changed();
           // Progress on stderr after every step (a step of the sweater size

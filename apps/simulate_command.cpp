@@ -31,6 +31,7 @@ struct SimulateFlags {
   bool single_step = false;
   std::string linear_solver = "auto";
   std::string projection = "adaptive";
+  double linear_forcing = NewtonOptions{}.linear_forcing;
 };
 
 std::string scene_config_toml(const SimulateFlags& f, const SimulatorOptions& o) {
@@ -41,7 +42,7 @@ std::string scene_config_toml(const SimulateFlags& f, const SimulatorOptions& o)
     << o.newton.max_iterations << "\nanchor_iterations = " << o.anchor_iterations
     << "\nconsistent_friction = " << (o.consistent_friction ? "true" : "false")
     << "\nsingle_step = " << (o.newton.single_step ? "true" : "false") << "\nlinear_solver = \""
-    << f.linear_solver << "\"\n";
+    << f.linear_solver << "\"\nlinear_forcing = " << o.newton.linear_forcing << "\n";
   return s.str();
 }
 
@@ -68,6 +69,9 @@ void register_simulate(CLI::App& app) {
                 "one linearised Newton step per time step (the paper's scheme)");
   cmd->add_option("--linear-solver", sim->linear_solver, "auto, cholesky, pcg or reuse");
   cmd->add_option("--projection", sim->projection, "PSD projection of term Hessians: adaptive, always, never, or shifted (exact Hessian, Levenberg–Marquardt shift)");
+  cmd->add_option("--linear-forcing", sim->linear_forcing,
+                  "iterative solves (pcg, reuse): CG's relative tolerance on a Newton step's first solve "
+                  "(Eisenstat–Walker after it; 0: the solver's 1e-8)");
   cmd->callback([flags, sim] {
     set_selected([flags, sim] {
       using Clock = std::chrono::steady_clock;
@@ -92,6 +96,9 @@ void register_simulate(CLI::App& app) {
       }
       opt.newton.linear.kind = parse_linear_solver(sim->linear_solver, "--linear-solver", "linear_solver");
       opt.newton.projection = parse_projection(sim->projection, "--projection", "projection");
+      opt.newton.linear_forcing = sim->linear_forcing;
+      if (!(sim->linear_forcing >= 0 && sim->linear_forcing <= 0.5))
+        throw ConfigError("--linear-forcing", "linear_forcing", std::to_string(sim->linear_forcing), "must be in [0, 0.5]");
       if (!(sim->time_step_s > 0 && std::isfinite(sim->time_step_s)))
         throw ConfigError("--dt", "dt", std::to_string(sim->time_step_s), "must be a positive, finite time step in s");
       if (!(sim->duration_s > 0 && std::isfinite(sim->duration_s)))

@@ -123,10 +123,10 @@ bool LinearSolver::cholesky_factorize(const Eigen::SparseMatrix<double>& lower) 
 // Conjugate gradients on the current matrix, preconditioned by the old
 // factor, from x = 0. Returns false when it does not reach the tolerance in
 // reuse_max_iterations or meets non-positive curvature.
-bool LinearSolver::reuse_pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+bool LinearSolver::reuse_pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance) {
   Impl& m = *impl_;
   const auto A = m.current->selfadjointView<Eigen::Lower>();
-  const double target = options_.pcg_tolerance * b.norm();
+  const double target = tolerance * b.norm();
   x.setZero(b.size());
   m.r = b;
   m.z = m.cholesky.solve(m.r);
@@ -149,14 +149,15 @@ bool LinearSolver::reuse_pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
   return false;
 }
 
-bool LinearSolver::solve(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) {
-  const bool ok = solve_once(rhs, x);
+bool LinearSolver::solve(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double relative_tolerance) {
+  const bool ok = solve_once(rhs, x, relative_tolerance > 0 ? relative_tolerance : options_.pcg_tolerance);
   total_iterations_ += iterations_;
   return ok;
 }
 
-bool LinearSolver::solve_once(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) {
+bool LinearSolver::solve_once(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double tolerance) {
   if (used_ == LinearSolverKind::PCG) {
+    impl_->pcg.setTolerance(tolerance);
     x = impl_->pcg.solve(rhs);
     iterations_ = static_cast<int>(impl_->pcg.iterations());
     return impl_->pcg.info() == Eigen::Success && x.allFinite();
@@ -165,7 +166,7 @@ bool LinearSolver::solve_once(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) {
     iterations_ = 0;
     if (!impl_->fresh) {
       const auto t0 = Clock::now();
-      if (reuse_pcg(rhs, x)) {
+      if (reuse_pcg(rhs, x, tolerance)) {
         const double cg_s = seconds_since(t0);
         Impl& m = *impl_;
         // Factorise at the next matrix when this solve cost more than the

@@ -63,7 +63,9 @@ class LinearSolver {
   bool factorize(const Eigen::SparseMatrix<double>& lower);
   // Solves with the last factorised matrix. Returns false on failure (for
   // Reuse also when the current matrix proves not positive definite).
-  bool solve(const Eigen::VectorXd& rhs, Eigen::VectorXd& x);
+  // `relative_tolerance` > 0 replaces pcg_tolerance for this solve's CG
+  // (PCG, and Reuse with an old factor); a direct solve is exact anyway.
+  bool solve(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double relative_tolerance = 0);
 
   LinearSolverKind kind_used() const { return used_; }
   // Iterations of the last solve: CG iterations for PCG and Reuse (0 when
@@ -79,8 +81,8 @@ class LinearSolver {
  private:
   struct Impl;
   bool cholesky_factorize(const Eigen::SparseMatrix<double>& lower);
-  bool solve_once(const Eigen::VectorXd& rhs, Eigen::VectorXd& x);
-  bool reuse_pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x);
+  bool solve_once(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double tolerance);
+  bool reuse_pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance);
   LinearSolverOptions options_;
   std::unique_ptr<Impl> impl_;
   LinearSolverKind used_ = LinearSolverKind::Cholesky;

@@ -4,6 +4,7 @@
 #include "sim/wall_clock.hpp"
 
 #include <cstdio>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -27,6 +28,8 @@ std::string NewtonOptions::validate() const {
     o << "force_scale: must be positive and finite (got " << force_scale << ")";
   else if (max_backtracks < 1) o << "max_backtracks: must be ≥ 1 (got " << max_backtracks << ")";
   else if (max_expansions < 0) o << "max_expansions: must be ≥ 0 (got " << max_expansions << ")";
+  else if (!(linear_forcing >= 0 && linear_forcing <= 0.5))
+    o << "linear_forcing: must be in [0, 0.5] (got " << linear_forcing << ")";
   else return linear.validate();
   return o.str();
 }
@@ -50,6 +53,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     return r;
   }
 
+  double previous_residual = 0;  // of the last iteration, for the forcing term
   for (int it = 0; it < opt.max_iterations; ++it) {
     r.residual = g.size() ? g.cwiseAbs().maxCoeff() / opt.force_scale : 0.0;
     r.objective = phi;
@@ -63,6 +67,15 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
       return r;
     }
     ++r.iterations;
+    double eta = 0;  // the linear solve's relative tolerance (0: the solver's own)
+    if (opt.linear_forcing > 0) {
+      eta = opt.linear_forcing;
+      if (it > 0 && previous_residual > 0) {
+        const double ratio = r.residual / previous_residual;
+        eta = std::clamp(0.9 * ratio * ratio, opt.linear.pcg_tolerance, opt.linear_forcing);
+      }
+    }
+    previous_residual = r.residual;
 
     // Adaptive projection: near equilibrium try the exact Hessian.
     if (opt.projection == Projection::Adaptive && projected && r.residual <= opt.exact_below) {
@@ -79,7 +92,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     double shift = 0;
     auto solve_shifted = [&](double max_relative_shift) {
       shift = 0;
-      bool ok = solver.factorize(*H) && solver.solve(-g, dq) && dq.dot(g) < 0;
+      bool ok = solver.factorize(*H) && solver.solve(-g, dq, eta) && dq.dot(g) < 0;
       if (ok) return true;
       // Only a failed factorisation needs the diagonal's scale.
       double diag_scale = 0;
@@ -95,7 +108,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
         for (int k = 0; k < regularised.outerSize(); ++k)
           for (Eigen::SparseMatrix<double>::InnerIterator e(regularised, k); e; ++e)
             if (e.row() == e.col()) e.valueRef() += shift;
-        ok = solver.factorize(regularised) && solver.solve(-g, dq) && dq.dot(g) < 0;
+        ok = solver.factorize(regularised) && solver.solve(-g, dq, eta) && dq.dot(g) < 0;
       }
       return true;
     };
@@ -114,7 +127,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
               if (e.row() == e.col()) e.valueRef() += lm * (std::abs(e.value()) + 1e-12 * diag_scale);
           ++r.regularisations;
         }
-        solved = solver.factorize(lm > 0 ? regularised : *H) && solver.solve(-g, dq) && dq.dot(g) < 0;
+        solved = solver.factorize(lm > 0 ? regularised : *H) && solver.solve(-g, dq, eta) && dq.dot(g) < 0;
         if (!solved) lm = lm == 0 ? 1e-6 : lm * 10;
       }
       shift = lm;

@@ -61,4 +61,9 @@ if command -v h5dump >/dev/null; then
   check "failed step: complete = 0 and the reason in the file" "h5dump -a /complete '$tmp/f.h5' | grep -q '(0): 0' && h5dump -a /stop_reason '$tmp/f.h5' | grep -q 'time step failed'"
   check "a finished hang is complete = 1" "h5dump -a /complete '$tmp/h.h5' | grep -q '(0): 1'"
 fi
+"$KNITCAL" simulate --scene hang --courses 4 --wales 4 --linear-forcing 2 -o "$tmp/lf.h5" 2>"$tmp/err"; rc=$?
+check "simulate: a forcing term above 0.5 names --linear-forcing, writes nothing" "[ $rc -eq 2 ] && grep -q -- '--linear-forcing' '$tmp/err' && [ ! -e '$tmp/lf.h5' ]"
+"$KNITCAL" bench step --loops 16 --linear-forcing -1 >"$tmp/b.out" 2>"$tmp/err"; rc=$?
+check "bench step: a negative forcing term names --linear-forcing before the header" "[ $rc -eq 2 ] && grep -q -- '--linear-forcing' '$tmp/err' && [ ! -s '$tmp/b.out' ]"
+
 exit $fail

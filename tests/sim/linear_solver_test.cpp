@@ -113,6 +113,41 @@ TEST(LinearSolver, ReuseKeepsOneFactorWhileTheMatrixChangesSlowly) {
   EXPECT_LE(by_cost.factorizations(), 10);
 }
 
+// A solve's own tolerance (inexact Newton, NewtonOptions::linear_forcing):
+// on the drifting sequence above, CG with the old factor stops at the
+// relative residual asked for, in fewer iterations than at the default 1e-8.
+// (Jacobi-PCG honours it too, but on this chain its residual stays above
+// 1e-3 until CG's last iterations, so it saves nothing here.)
+TEST(LinearSolver, ASolveStopsAtTheToleranceItIsGiven) {
+  const int n = 400;
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0).array().cos();
+  for (LinearSolverKind kind : {LinearSolverKind::Reuse, LinearSolverKind::PCG}) {
+    LinearSolverOptions o;
+    o.kind = kind;
+    o.reuse_by_cost = false;
+    o.reuse_max_iterations = 30;
+    LinearSolver tight(o), loose(o);
+    Eigen::VectorXd x;
+    long tight_its = 0, loose_its = 0;
+    for (int step = 0; step < 6; ++step) {
+      const Matrix a = chain(n, 1e4, 1.0 + 0.05 * step, 1e-2 * (1 + 0.02 * step), 1.0, 0.01 * step);
+      ASSERT_TRUE(tight.factorize(a));
+      ASSERT_TRUE(tight.solve(b, x));
+      EXPECT_LT(relative_residual(a, x, b), 1e-7);
+      ASSERT_TRUE(loose.factorize(a));
+      ASSERT_TRUE(loose.solve(b, x, 1e-3));
+      EXPECT_LT(relative_residual(a, x, b), 1e-3) << to_string(kind) << " step " << step;
+      if (step > 0) {
+        tight_its += tight.last_iterations();
+        loose_its += loose.last_iterations();
+      }
+    }
+    std::printf("[linear] %s: CG iterations over 5 drifting matrices at 1e-8: %ld, at 1e-3: %ld\n",
+                to_string(kind).c_str(), tight_its, loose_its);
+    if (kind == LinearSolverKind::Reuse) EXPECT_LT(loose_its, tight_its);
+  }
+}
+
 // A matrix the old factor no longer preconditions (one spring 1e4 times
 // softer, a different mass): CG gives up within reuse_max_iterations, the
 // solver factorises the new matrix and solves it exactly.

@@ -17,6 +17,7 @@
 #include "sim/configuration.hpp"
 #include "sim/errors.hpp"
 #include "sim/friction_model.hpp"
+#include "sim/linear_solver.hpp"
 #include "sim/model.hpp"
 #include "sim/presets.hpp"
 #include "sim/swatch.hpp"
@@ -472,6 +473,54 @@ TEST(Simulator, SingleLinearisedStepConvergesToNewtonAsStepShrinks) {
   std::printf("[single step] ratios %.3f %.3f\n", diffs[0] / diffs[1], diffs[1] / diffs[2]);
   EXPECT_LT(diffs[1], diffs[0]);
   EXPECT_LT(diffs[2], diffs[1]);
+}
+
+// Inexact Newton (NewtonOptions::linear_forcing): the reused factor's CG
+// stops at a relative residual of 1e-4 on a step's first solve instead of
+// 1e-8. A 6 × 6 garter hanging for 20 steps of 1 ms, all effects on, CG
+// preconditioned by a reused factor as at the sweater size: the trajectory
+// moves by far less than the linearised scheme's own error, for fewer CG
+// iterations.
+struct Hung {
+  Eigen::VectorXd config;
+  long cg_iterations = 0;
+};
+
+Hung hang_reusing(bool single_step, double forcing) {
+  Model m = make_model(6, 6, sweater(), Effects::all());
+  m.layout.prescribe_nodes(course_heads(m, 5));
+  SimulatorOptions o = options_for(m, 1e-3);
+  o.newton.single_step = single_step;
+  o.newton.linear.kind = LinearSolverKind::Reuse;
+  o.newton.linear.reuse_by_cost = false;  // when to refactorise by iterations, not timings: deterministic
+  o.newton.linear_forcing = forcing;
+  Simulator sim(m, o);
+  sim.layout_changed();
+  for (int i = 0; i < 20; ++i) EXPECT_TRUE(sim.step().converged) << "step " << i;
+  return {sim.config, sim.linear_solver().total_iterations()};
+}
+
+double max_position_gap(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  double d = 0;
+  for (int k = 0; k < a.size() / kNodeStride; ++k)
+    d = std::max(d, (a.segment<3>(x_index(k)) - b.segment<3>(x_index(k))).cwiseAbs().maxCoeff());
+  return d;
+}
+
+TEST(Simulator, InexactLinearSolvesKeepTheTrajectory) {
+  const Hung newton = hang_reusing(false, 0), newton_inexact = hang_reusing(false, 1e-4);
+  const Hung single = hang_reusing(true, 0), single_inexact = hang_reusing(true, 1e-4);
+  const double scheme_error = max_position_gap(single.config, newton.config);
+  const double newton_gap = max_position_gap(newton_inexact.config, newton.config);
+  const double single_gap = max_position_gap(single_inexact.config, single.config);
+  std::printf("[inexact] after 20 ms: converged Newton moves %.3e m (CG its %ld → %ld), the linearised scheme "
+              "%.3e m (CG its %ld → %ld); the linearised scheme's own error %.3e m\n",
+              newton_gap, newton.cg_iterations, newton_inexact.cg_iterations, single_gap, single.cg_iterations,
+              single_inexact.cg_iterations, scheme_error);
+  EXPECT_LT(newton_gap, 0.01 * scheme_error);
+  EXPECT_LT(single_gap, 0.01 * scheme_error);
+  EXPECT_LT(newton_inexact.cg_iterations, newton.cg_iterations);
+  EXPECT_LT(single_inexact.cg_iterations, single.cg_iterations);
 }
 
 // ---------------------------------------------------------------------------
