@@ -200,7 +200,11 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
                    it, r.residual, phi, alpha * dq.cwiseAbs().maxCoeff(), alpha, shift);
     q = trial;
     t0 = Clock::now();
-    phi = objective.eval(q, Need::Hessian, &g, &H);
+    // The linearised scheme stops after this step: it needs the residual
+    // there, not a Hessian (with per-term projection, the dearest part of an
+    // assembly).
+    if (opt.single_step) phi = objective.eval(q, Need::Gradient, &g, nullptr);
+    else phi = objective.eval(q, Need::Hessian, &g, &H);
     r.assembly_s += seconds_since(t0);
     if (opt.on_iteration)
       opt.on_iteration(it + 1, g.size() ? g.cwiseAbs().maxCoeff() / opt.force_scale : 0.0);
