@@ -3,9 +3,9 @@
 #include "sim/errors.hpp"
 #include "sim/wall_clock.hpp"
 
-#include <cstdio>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 
@@ -72,7 +72,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
       eta = opt.linear_forcing;
       if (it > 0 && previous_residual > 0) {
         const double ratio = r.residual / previous_residual;
-        eta = std::clamp(0.9 * ratio * ratio, opt.linear.pcg_tolerance, opt.linear_forcing);
+        eta = std::min(opt.linear_forcing, std::max(0.9 * ratio * ratio, opt.linear.pcg_tolerance));
       }
     }
     previous_residual = r.residual;
