@@ -109,10 +109,7 @@ void register_bench(CLI::App& app) {
       linear.reuse_max_iterations = *reuse_iterations;
       if (const std::string e = linear.validate(); !e.empty())
         throw ConfigError("--reuse-iterations", "reuse_iterations", std::to_string(*reuse_iterations), e);
-      NewtonOptions newton;
-      newton.linear_forcing = *forcing;
-      if (const std::string e = newton.validate(); !e.empty())
-        throw ConfigError("--linear-forcing", "linear_forcing", "", e);
+      check_linear_forcing(*forcing);
       if (!*json)
         std::printf("%8s %9s %-10s %14s %8s %10s %10s %10s %8s %-8s %s %s %s\n", "loops", "dofs", "scheme",
                     "us/dof/step", "newton", "assembly", "solve", "step", "rss_MB", "solver",
@@ -130,7 +127,7 @@ void register_bench(CLI::App& app) {
           opt.newton.single_step = scheme == "linearised";
           opt.newton.projection = projection_kind;
           opt.newton.linear = linear;
-          opt.newton.linear_forcing = newton.linear_forcing;
+          opt.newton.linear_forcing = *forcing;
           Simulator sim(model, opt);
           sim.layout_changed();
           // Progress on stderr after every step (a step of the sweater size

@@ -6,6 +6,7 @@
 #include <new>
 
 #include "sim/errors.hpp"
+#include "sim/newton.hpp"
 #include "sim/presets.hpp"
 
 namespace knitcal::app {
@@ -88,6 +89,13 @@ bool same_file(const std::string& a, const std::string& b) {
 }
 
 }  // namespace
+
+void check_linear_forcing(double value) {
+  NewtonOptions probe;
+  probe.linear_forcing = value;
+  const std::string e = probe.validate();  // "linear_forcing: problem (got value)"
+  if (!e.empty()) throw ConfigError("--linear-forcing", "linear_forcing", "", e.substr(e.find(": ") + 2));
+}
 
 void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                    const std::vector<std::string>& inputs) {

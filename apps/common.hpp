@@ -40,6 +40,10 @@ struct SwatchFlags {
 void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                    const std::vector<std::string>& inputs);
 
+// Refuses a --linear-forcing value NewtonOptions would refuse, naming the
+// flag (simulate, bench step).
+void check_linear_forcing(double value);
+
 // Runs a command body, turning knitcal errors into a message on stderr and
 // exit code 2 (bad input) or 3 (numerical failure); any other exception is
 // reported as an error (exit 2), not an abort.

@@ -96,9 +96,8 @@ void register_simulate(CLI::App& app) {
       }
       opt.newton.linear.kind = parse_linear_solver(sim->linear_solver, "--linear-solver", "linear_solver");
       opt.newton.projection = parse_projection(sim->projection, "--projection", "projection");
+      check_linear_forcing(sim->linear_forcing);
       opt.newton.linear_forcing = sim->linear_forcing;
-      if (!(sim->linear_forcing >= 0 && sim->linear_forcing <= 0.5))
-        throw ConfigError("--linear-forcing", "linear_forcing", std::to_string(sim->linear_forcing), "must be in [0, 0.5]");
       if (!(sim->time_step_s > 0 && std::isfinite(sim->time_step_s)))
         throw ConfigError("--dt", "dt", std::to_string(sim->time_step_s), "must be a positive, finite time step in s");
       if (!(sim->duration_s > 0 && std::isfinite(sim->duration_s)))

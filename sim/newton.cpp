@@ -30,6 +30,9 @@ std::string NewtonOptions::validate() const {
   else if (max_expansions < 0) o << "max_expansions: must be ≥ 0 (got " << max_expansions << ")";
   else if (!(linear_forcing >= 0 && linear_forcing <= 0.5))
     o << "linear_forcing: must be in [0, 0.5] (got " << linear_forcing << ")";
+  else if (linear_forcing > 0 && linear_forcing < linear.pcg_tolerance)
+    o << "linear_forcing: must be 0 or at least pcg_tolerance " << linear.pcg_tolerance << " (got "
+      << linear_forcing << ")";
   else return linear.validate();
   return o.str();
 }
@@ -67,15 +70,6 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
       return r;
     }
     ++r.iterations;
-    double eta = 0;  // the linear solve's relative tolerance (0: the solver's own)
-    if (opt.linear_forcing > 0) {
-      eta = opt.linear_forcing;
-      if (it > 0 && previous_residual > 0) {
-        const double ratio = r.residual / previous_residual;
-        eta = std::min(opt.linear_forcing, std::max(0.9 * ratio * ratio, opt.linear.pcg_tolerance));
-      }
-    }
-    previous_residual = r.residual;
 
     // Adaptive projection: near equilibrium try the exact Hessian.
     if (opt.projection == Projection::Adaptive && projected && r.residual <= opt.exact_below) {
@@ -85,6 +79,18 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
       objective.eval(q, Need::Hessian, &g, &H);
       r.assembly_s += seconds_since(t0);
     }
+    // The linear solve's relative tolerance (0: the solver's own). Only for
+    // a projected Hessian: CG stopped early is less likely to meet the
+    // negative curvature of an indefinite exact one, which must fall back.
+    double eta = 0;
+    if (opt.linear_forcing > 0 && projected) {
+      eta = opt.linear_forcing;
+      if (it > 0 && previous_residual > 0) {
+        const double ratio = r.residual / previous_residual;
+        eta = std::min(opt.linear_forcing, std::max(0.9 * ratio * ratio, opt.linear.pcg_tolerance));
+      }
+    }
+    previous_residual = r.residual;
     // Solve H dq = −g. Even a PSD-projected Hessian can be singular (free
     // rigid modes in statics), so regularise by a growing diagonal shift; an
     // exact Hessian gets only small shifts before falling back to projection.

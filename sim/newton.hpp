@@ -55,12 +55,15 @@ struct NewtonOptions {
   bool single_step = false;
   LinearSolverOptions linear;
   // Inexact Newton for iterative linear solves (CG of `reuse` with an old
-  // factor, `pcg`): each solve stops at a relative residual η instead of
+  // factor, `pcg`) of a projected Hessian (the exact one of Adaptive near
+  // equilibrium and of Shifted is solved to pcg_tolerance, so that its
+  // indefiniteness is found): each solve stops at a relative residual η instead of
   // linear.pcg_tolerance, with η = linear_forcing on the first iteration
   // (the linearised scheme's only one) and then Eisenstat and Walker's
   // η = 0.9 (r_k / r_{k−1})², kept within [pcg_tolerance, linear_forcing].
   // A Newton direction needs no more than that; convergence is still judged
-  // on the residual. 0: every solve to pcg_tolerance. Direct solves (every
+  // on the residual. 0: every solve to pcg_tolerance; otherwise at least
+  // pcg_tolerance. Direct solves (every
   // system below LinearSolverOptions::auto_pcg_above by default) are exact
   // either way. At 1e-4 a hanging swatch's linearised steps move by 0.1 % of
   // the scheme's own error (`Simulator.InexactLinearSolvesKeepTheTrajectory`);

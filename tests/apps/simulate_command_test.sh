@@ -62,8 +62,8 @@ if command -v h5dump >/dev/null; then
   check "a finished hang is complete = 1" "h5dump -a /complete '$tmp/h.h5' | grep -q '(0): 1'"
 fi
 "$KNITCAL" simulate --scene hang --courses 4 --wales 4 --linear-forcing 2 -o "$tmp/lf.h5" 2>"$tmp/err"; rc=$?
-check "simulate: a forcing term above 0.5 names --linear-forcing, writes nothing" "[ $rc -eq 2 ] && grep -q -- '--linear-forcing' '$tmp/err' && [ ! -e '$tmp/lf.h5' ]"
-"$KNITCAL" bench step --loops 16 --linear-forcing -1 >"$tmp/b.out" 2>"$tmp/err"; rc=$?
-check "bench step: a negative forcing term names --linear-forcing before the header" "[ $rc -eq 2 ] && grep -q -- '--linear-forcing' '$tmp/err' && [ ! -s '$tmp/b.out' ]"
+check "simulate: a forcing term above 0.5 names --linear-forcing, writes nothing" "[ $rc -eq 2 ] && grep -q -- \"--linear-forcing: key 'linear_forcing': must be in\" '$tmp/err' && [ ! -e '$tmp/lf.h5' ]"
+"$KNITCAL" bench step --loops 16 --linear-forcing 0.6 >"$tmp/b.out" 2>"$tmp/err"; rc=$?
+check "bench step: a forcing term above 0.5 names --linear-forcing before the header" "[ $rc -eq 2 ] && grep -q -- \"--linear-forcing: key 'linear_forcing': must be in\" '$tmp/err' && [ ! -s '$tmp/b.out' ]"
 
 exit $fail

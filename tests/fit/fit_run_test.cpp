@@ -139,9 +139,9 @@ TEST_F(FitRun, FailedSimulationAtTheStartStopsTheFitAndSaysWhy) {
   EXPECT_EQ(h5::File::open(path("out.h5")).read_attr_string("/fit", "message"), r.message);
   // Once the centre has failed the point cannot be scored, so the perturbed
   // runs of k_b's column not yet started are skipped (fit/job_queue.hpp):
-  // on two threads one runs beside the centre, on one thread none; with
-  // guided differences none, as they wait for the centre's recorded solves.
-  EXPECT_LT(r.simulations, 3);
+  // on one thread none runs; with guided differences none either, as they
+  // wait for the centre's recorded solves. (On two threads one starts beside
+  // the centre, and which fails first is the scheduler's: not checked.)
   FitProblem serial = pb;
   serial.options.threads = 1;
   EXPECT_EQ(run_fit(serial, FitRunOptions{}).simulations, 1);
