@@ -23,6 +23,7 @@ namespace {
 struct Case {
   std::string name;
   std::vector<std::string> sets;
+  ProtocolOptions options;  // from `sets`, checked before the table's header
 };
 
 // Largest |y_a − y_b| over a's samples, b interpolated at a's abscissae on
@@ -90,7 +91,7 @@ void register_bench_protocols(CLI::App& bench) {
                                   "tensile, shear, bend, release");
         // The options checked before the table's header is printed: the
         // only one the user sets is --load-steps; the rest are this bench's.
-        ProtocolOptions o;
+        ProtocolOptions& o = c.options;
         for (const std::string& s : c.sets) set_protocol_option(o, s);
         if (const std::string problem = o.validate(); !problem.empty()) {
           const OptionProblem p = split_option_problem(problem);
@@ -108,8 +109,7 @@ void register_bench_protocols(CLI::App& bench) {
         std::printf("%-9s %-58s %9s %9s %7s %12s %12s\n", "protocol", "effects (declared)", "time_s", "all_on_s",
                     "ratio", "curve_change", "path_noise");
       for (const Case& c : cases) {
-        ProtocolOptions o;
-        for (const std::string& s : c.sets) set_protocol_option(o, s);
+        const ProtocolOptions& o = c.options;
         const Effects declared = protocol_effects(o);
         const ProtocolResult a = run_protocol(spec, material, declared, o);
         Effects all = Effects::all();

@@ -1266,13 +1266,13 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   r.material = material;
   r.effects = effects;
   const Progress progress{progress_fn};
+  check_protocol_fits_swatch(spec_in, options);
 
   if (options.kind == ProtocolKind::Relax) {
     RestShapeOptions ro;
     ro.patch_courses = spec_in.courses;
     ro.patch_wales = spec_in.wales;
-    // The patch is the swatch itself: name its keys, not the patch's.
-    check_protocol_fits_swatch(spec_in, options);
+    // The patch is the swatch itself (its size checked above).
     ro.tolerance = options.tolerance;
     progress(0.0, "relaxing");
     const RestShapeResult rs = compensate_rest_shape(spec_in, material, ro);
@@ -1295,7 +1295,6 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
     return r;
   }
 
-  check_protocol_fits_swatch(spec_in, options);
   if (!options.sensitivities.empty()) {
     // A compensated layout is relaxed with the material: its rest shape
     // depends on k_b, k_w and Y, which the fixed-layout sensitivities omit.
