@@ -2,6 +2,7 @@
 // runs it skips once a point is lost.
 #include "fit/job_queue.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -92,6 +93,44 @@ TEST(JobQueue, AnExceptionStopsTheBatchAndIsRethrown) {
                            return false;
                          }),
                std::runtime_error);
+  EXPECT_EQ(ran, (std::vector<std::size_t>{0, 1}));
+}
+
+// On two threads: job 0 throws while job 1 runs beside it. Job 1 finishes
+// (its result is not torn down under it), no job starts after the
+// exception, and run_queue rethrows it only once job 1 has ended. No job is
+// a centre, so it is the exception, not a failed centre, that stops them.
+TEST(JobQueue, AnExceptionOnOneThreadLetsTheOtherFinishAndStartsNothingMore) {
+  const std::vector<QueuedJob> jobs(5, QueuedJob{-1, false});
+  std::atomic<bool> both_started{false}, thrown{false}, second_finished{false};
+  std::atomic<int> started{0};
+  std::mutex m;
+  std::vector<std::size_t> ran;
+  try {
+    run_queue(jobs, 2, [&](std::size_t i) -> bool {
+      {
+        std::lock_guard<std::mutex> lock(m);
+        ran.push_back(i);
+      }
+      if (++started == 2) both_started = true;
+      if (i == 0) {
+        while (!both_started) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        thrown = true;
+        throw std::runtime_error("solver exploded");
+      }
+      // Still running when job 0 throws; long enough for its worker to
+      // record the exception before this one asks for another job.
+      while (!thrown) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      second_finished = true;
+      return false;
+    });
+    ADD_FAILURE() << "no exception rethrown";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "solver exploded");
+    EXPECT_TRUE(second_finished);
+  }
+  std::sort(ran.begin(), ran.end());
   EXPECT_EQ(ran, (std::vector<std::size_t>{0, 1}));
 }
 
