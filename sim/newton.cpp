@@ -56,6 +56,11 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     return r;
   }
 
+  // Whether H is of the current q. After a step only the gradient is
+  // evaluated, and the Hessian only once the residual says it is needed: an
+  // iterate that has converged needs none, and one where Adaptive switches
+  // to the exact Hessian needs no projected one.
+  bool have_hessian = true;
   double previous_residual = 0;  // of the last iteration, for the forcing term
   for (int it = 0; it < opt.max_iterations; ++it) {
     r.residual = g.size() ? g.cwiseAbs().maxCoeff() / opt.force_scale : 0.0;
@@ -75,9 +80,13 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     if (opt.projection == Projection::Adaptive && projected && r.residual <= opt.exact_below) {
       projected = false;
       objective.set_projection(false);
+      have_hessian = false;
+    }
+    if (!have_hessian) {
       t0 = Clock::now();
       objective.eval(q, Need::Hessian, &g, &H);
       r.assembly_s += seconds_since(t0);
+      have_hessian = true;
     }
     // The linear solve's relative tolerance (0: the solver's own). Only for
     // a projected Hessian: CG stopped early is less likely to meet the
@@ -206,11 +215,11 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
                    it, r.residual, phi, alpha * dq.cwiseAbs().maxCoeff(), alpha, shift);
     q = trial;
     t0 = Clock::now();
-    // The linearised scheme stops after this step: it needs the residual
-    // there, not a Hessian (with per-term projection, the dearest part of an
-    // assembly).
-    if (opt.single_step) phi = objective.eval(q, Need::Gradient, &g, nullptr);
-    else phi = objective.eval(q, Need::Hessian, &g, &H);
+    // The residual first; the Hessian (with per-term projection, the
+    // dearest part of an assembly) when the next iteration needs it. The
+    // linearised scheme stops after this step and needs none.
+    phi = objective.eval(q, Need::Gradient, &g, nullptr);
+    have_hessian = false;
     r.assembly_s += seconds_since(t0);
     if (opt.on_iteration)
       opt.on_iteration(it + 1, g.size() ? g.cwiseAbs().maxCoeff() / opt.force_scale : 0.0);
