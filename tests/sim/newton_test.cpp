@@ -1,7 +1,8 @@
 // Newton's line search (sim/newton.hpp) on objectives with known minima:
 // the expansion past an accepted full step, which pays where the Hessian
 // overestimates the curvature (a PSD-projected Hessian on a flat valley),
-// and does nothing where the Newton step is already right.
+// and does nothing where the Newton step is already right; and the Hessians
+// Newton asks for: one per iteration, none at the converged point.
 #include "sim/newton.hpp"
 
 #include <gtest/gtest.h>
@@ -91,6 +92,63 @@ TEST(Newton, ExpansionCountIsValidated) {
   NewtonOptions o;
   o.max_expansions = -1;
   EXPECT_NE(o.validate().find("max_expansions"), std::string::npos) << o.validate();
+}
+
+// Φ(q) = Σ ¼ (q_i − c_i)⁴ + ½ (q_i − c_i)²: convex, Newton converges
+// quadratically from afar, passing Adaptive's switch to the exact Hessian
+// on the way. Counts the Hessians it is asked for, by projection.
+class Quartic final : public Objective {
+ public:
+  explicit Quartic(Eigen::VectorXd c) : c_(std::move(c)) {
+    h_.resize(c_.size(), c_.size());
+    for (int i = 0; i < c_.size(); ++i) h_.insert(i, i) = 1.0;
+    h_.makeCompressed();
+  }
+  double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* gradient,
+              const Eigen::SparseMatrix<double>** hessian) override {
+    const Eigen::ArrayXd d = (q - c_).array();
+    if (need >= Need::Gradient && gradient) *gradient = (d.cube() + d).matrix();
+    if (need >= Need::Hessian && hessian) {
+      ++(project_ ? projected : exact);
+      for (int i = 0; i < c_.size(); ++i) h_.coeffRef(i, i) = 3 * d[i] * d[i] + 1;
+      *hessian = &h_;
+    }
+    return (0.25 * d.pow(4) + 0.5 * d.square()).sum();
+  }
+  void set_projection(bool project) override { project_ = project; }
+  int projected = 0, exact = 0;
+
+ private:
+  Eigen::VectorXd c_;
+  Eigen::SparseMatrix<double> h_;
+  bool project_ = true;
+};
+
+TEST(Newton, AssemblesOneHessianPerIterationAndNoneAtTheConvergedPoint) {
+  const Eigen::VectorXd c = (Eigen::VectorXd(3) << 3.0, -2.0, 5.0).finished();
+  for (const Projection mode : {Projection::Always, Projection::Adaptive}) {
+    Quartic f(c);
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(3);
+    NewtonOptions o;
+    o.tolerance = 1e-10;
+    o.projection = mode;
+    LinearSolver solver(o.linear);
+    const NewtonResult r = newton_minimize(f, q, o, solver);
+    std::printf("[newton] quartic, %s: %d iterations, %d projected and %d exact Hessians\n",
+                mode == Projection::Always ? "always projected" : "adaptive", r.iterations, f.projected, f.exact);
+    ASSERT_TRUE(r.converged) << r.message;
+    EXPECT_LT((q - c).norm(), 1e-9);
+    EXPECT_GE(r.iterations, 5);
+    // Each iteration solved with one Hessian; none was assembled and dropped
+    // at the converged point or, for Adaptive, projected where it switched.
+    EXPECT_EQ(f.projected + f.exact, r.iterations);
+    if (mode == Projection::Adaptive) {
+      EXPECT_GE(f.projected, 1);
+      EXPECT_GE(f.exact, 1);
+    } else {
+      EXPECT_EQ(f.exact, 0);
+    }
+  }
 }
 
 }  // namespace
