@@ -84,7 +84,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     }
     if (!have_hessian) {
       t0 = Clock::now();
-      objective.eval(q, Need::Hessian, &g, &H);
+      objective.eval(q, Need::Hessian, nullptr, &H);  // g is of this q already
       r.assembly_s += seconds_since(t0);
       have_hessian = true;
     }
