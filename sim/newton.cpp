@@ -48,7 +48,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
   double lm = 0;  // Shifted: the current relative shift λ
   objective.set_projection(projected);
   auto t0 = Clock::now();
-  double phi = objective.eval(q, Need::Hessian, &g, &H);
+  double phi = objective.eval(q, Need::Gradient, &g, nullptr);
   r.assembly_s += seconds_since(t0);
   if (!std::isfinite(phi) || !g.allFinite()) {
     r.message = "objective or gradient is not finite at the start point";
@@ -56,11 +56,11 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
     return r;
   }
 
-  // Whether H is of the current q. After a step only the gradient is
-  // evaluated, and the Hessian only once the residual says it is needed: an
+  // Whether H is of the current q. At the start and after a step only the
+  // gradient is evaluated, and the Hessian only once the residual says it is needed: an
   // iterate that has converged needs none, and one where Adaptive switches
   // to the exact Hessian needs no projected one.
-  bool have_hessian = true;
+  bool have_hessian = false;
   double previous_residual = 0;  // of the last iteration, for the forcing term
   for (int it = 0; it < opt.max_iterations; ++it) {
     r.residual = g.size() ? g.cwiseAbs().maxCoeff() / opt.force_scale : 0.0;
@@ -154,7 +154,7 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
       projected = true;
       objective.set_projection(true);
       const auto t1 = Clock::now();
-      objective.eval(q, Need::Hessian, &g, &H);
+      objective.eval(q, Need::Hessian, nullptr, &H);  // the projection leaves g as it is
       r.assembly_s += seconds_since(t1);
       solved = solve_shifted(1e2);
     }

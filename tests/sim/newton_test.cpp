@@ -151,5 +151,59 @@ TEST(Newton, AssemblesOneHessianPerIterationAndNoneAtTheConvergedPoint) {
   }
 }
 
+// Φ(q) = ½ |q − c|², whose "exact" Hessian is handed over as −I: Adaptive
+// tries it at once (exact_below is huge), finds no descent and falls back to
+// the projected I, which lands on c. The fallback reassembles only the
+// Hessian: the projection leaves the gradient as it is.
+class ExactIndefinite final : public Objective {
+ public:
+  explicit ExactIndefinite(Eigen::VectorXd c) : c_(std::move(c)) {
+    h_.resize(c_.size(), c_.size());
+    for (int i = 0; i < c_.size(); ++i) h_.insert(i, i) = 1.0;
+    h_.makeCompressed();
+  }
+  double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* gradient,
+              const Eigen::SparseMatrix<double>** hessian) override {
+    const Eigen::VectorXd d = q - c_;
+    if (need >= Need::Gradient && gradient) {
+      ++gradients;
+      *gradient = d;
+    }
+    if (need >= Need::Hessian && hessian) {
+      ++(project_ ? projected : exact);
+      for (int i = 0; i < c_.size(); ++i) h_.coeffRef(i, i) = project_ ? 1.0 : -1.0;
+      *hessian = &h_;
+    }
+    return 0.5 * d.squaredNorm();
+  }
+  void set_projection(bool project) override { project_ = project; }
+  int gradients = 0, projected = 0, exact = 0;
+
+ private:
+  Eigen::VectorXd c_;
+  Eigen::SparseMatrix<double> h_;
+  bool project_ = true;
+};
+
+TEST(Newton, AdaptiveFallbackToTheProjectedHessianReusesTheGradient) {
+  const Eigen::VectorXd c = (Eigen::VectorXd(3) << 1.0, -4.0, 2.0).finished();
+  ExactIndefinite f(c);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(3);
+  NewtonOptions o;
+  o.tolerance = 1e-10;
+  o.projection = Projection::Adaptive;
+  o.exact_below = 1e30;
+  LinearSolver solver(o.linear);
+  const NewtonResult r = newton_minimize(f, q, o, solver);
+  std::printf("[newton] indefinite exact Hessian: %d iterations, %d gradients, %d exact and %d projected Hessians\n",
+              r.iterations, f.gradients, f.exact, f.projected);
+  ASSERT_TRUE(r.converged) << r.message;
+  EXPECT_LT((q - c).norm(), 1e-12);
+  EXPECT_EQ(r.iterations, 1);
+  EXPECT_EQ(f.exact, 1);      // tried once, no descent
+  EXPECT_EQ(f.projected, 1);  // the fallback
+  EXPECT_EQ(f.gradients, 2);  // the start and the accepted step; none at the fallback
+}
+
 }  // namespace
 }  // namespace knitcal
