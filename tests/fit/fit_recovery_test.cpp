@@ -18,6 +18,7 @@
 
 #include "sim/errors.hpp"
 #include "sim/hdf5_io.hpp"
+#include "sim/material.hpp"
 
 namespace knitcal {
 namespace {
@@ -73,16 +74,56 @@ void expect_recovered(const FitResult& r, const char* label) {
               r.history.empty() ? 0 : static_cast<size_t>(r.history.back().iteration), r.simulations, r.wall_s);
 }
 
-// Known to be fragile (README, Fitting): the quasi-static curves switch
-// between neighbouring equilibria, so the objective depends on round-off.
-// Measured on the same source: one build recovers k_b and k_w to +0.009 %
-// and +0.019 % in 25 iterations; another (a different build directory, same
-// flags) starts at cost 19.3 instead of 18.4 and stalls at k_b = 1.47e-8
-// (+195 %). This build (2026-12-17): −1.26 % and +0.97 %, each within 3σ
-// of the covariance's analytic σ, but jointly d² = 9.94 > 9.21 (the fit ends
-// off the minimum). Disabled until the protocol's path no longer depends on
-// round-off; run it with --gtest_also_run_disabled_tests.
-TEST(FitRecovery, DISABLED_RecoversBendingAndWrappingWithin5Percent) {
+// The premise of every recovery: the targets are the truth's curves, as the
+// fit simulates them, up to their 1 % noise. Each shipped recovery file's
+// targets are simulated at the truth (data/fits/targets/recovery_truth.toml,
+// the sweater preset's μ, α and β), with each log-parameter through
+// exp(ln θ) as the fit has it, and compared sample by sample in the fit's
+// own scale. With the static line-search expansions the protocols
+// default to, the wale target of recovery.toml is 9.7 % off: the fit's k_w,
+// exp(ln 0.03), is 1 ulp from 0.03, and the first load step (a long descent
+// down a flat valley) then ends on another branch.
+TEST(FitRecovery, TargetsAreTheTruthsCurvesToTheNoise) {
+  const std::string dir = std::string(KNITCAL_SOURCE_DIR) + "/data/fits/";
+  const Material truth = load_material_file(dir + "targets/recovery_truth.toml");
+  for (const char* name : {"recovery", "recovery_damping", "recovery_friction", "recovery_alpha"}) {
+    const FitProblem pb = load_fit_file(dir + name + ".toml");
+    // The truth as the fit evaluates it: a log-parameter is exp(ln θ).
+    Material m = truth;
+    for (const ParameterSpec& p : pb.parameters)
+      if (p.log) set_parameter(m, p.id, std::exp(std::log(get_parameter(truth, p.id))));
+    std::vector<int> complete;
+    const std::vector<std::vector<double>> y = simulate_targets(pb, m, &complete);
+    ASSERT_EQ(y.size(), pb.targets.size());
+    for (size_t k = 0; k < pb.targets.size(); ++k) {
+      const TargetSpec& t = pb.targets[k];
+      ASSERT_EQ(y[k].size(), t.y.size());
+      // The noise is multiplicative: sample by sample, target/simulated − 1
+      // are the noise's draws (N(0, 1 %)) where the simulation is the one the
+      // targets came from; another branch is off by several per cent.
+      double ss = 0, worst = 0, ymax = 0;
+      for (double v : y[k]) ymax = std::max(ymax, std::abs(v));
+      for (size_t i = 0; i < t.y.size(); ++i) {
+        const double d = (t.y[i] - y[k][i]) / std::max(std::abs(y[k][i]), 1e-3 * ymax);
+        ss += d * d;
+        worst = std::max(worst, std::abs(d));
+      }
+      const double rel = std::sqrt(ss / t.y.size());
+      std::printf("[measured] %s, target %s at the truth: %zu samples, target/simulated - 1: RMS %.3f %%, max %.3f %% "
+                  "(noise 1 %%)\n", name, t.name.c_str(), t.y.size(), 100 * rel, 100 * worst);
+      EXPECT_TRUE(complete[k]) << name << " " << t.name;
+      EXPECT_LT(rel, 0.015) << name << " " << t.name;
+      EXPECT_LT(worst, 0.04) << name << " " << t.name;  // 4σ
+    }
+  }
+}
+
+// Measured (2026-12-21): +0.009 % and +0.019 % in 25 iterations, 152
+// simulations. Before the fit's static solves dropped the line-search
+// expansions it was fragile: the fit's k_w at the truth, 1 ulp from 0.03,
+// simulated a wale curve 9.7 % off its target (the test above), and builds
+// ended at −1.25 % / +1.02 % (jointly d² = 9.21), or stalled at +195 %.
+TEST(FitRecovery, RecoversBendingAndWrappingWithin5Percent) {
   const FitProblem pb = recovery_problem();
   const fs::path out = temp("recovery.h5");
   FitRunOptions run;
