@@ -13,17 +13,20 @@
 namespace knitcal {
 namespace {
 
+Eigen::SparseMatrix<double> diagonal(const Eigen::VectorXd& d) {
+  Eigen::SparseMatrix<double> h(d.size(), d.size());
+  for (int i = 0; i < d.size(); ++i) h.insert(i, i) = d[i];
+  h.makeCompressed();
+  return h;
+}
+
 // Φ(q) = ½ (q − c)ᵀ A (q − c) with A diagonal; the Hessian handed to Newton
 // is `overestimate` × A, as a projected Hessian that is stiffer than the
 // energy along a valley.
 class Quadratic final : public Objective {
  public:
   Quadratic(Eigen::VectorXd a, Eigen::VectorXd c, double overestimate)
-      : a_(std::move(a)), c_(std::move(c)), over_(overestimate) {
-    h_.resize(a_.size(), a_.size());
-    for (int i = 0; i < a_.size(); ++i) h_.insert(i, i) = over_ * a_[i];
-    h_.makeCompressed();
-  }
+      : a_(std::move(a)), c_(std::move(c)), over_(overestimate), h_(diagonal(over_ * a_)) {}
   double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* gradient,
               const Eigen::SparseMatrix<double>** hessian) override {
     ++evaluations;
@@ -94,34 +97,47 @@ TEST(Newton, ExpansionCountIsValidated) {
   EXPECT_NE(o.validate().find("max_expansions"), std::string::npos) << o.validate();
 }
 
+// An objective about c that counts the gradients and Hessians Newton asks
+// for, the Hessians by projection; h_ is its diagonal Hessian's storage.
+class Counting : public Objective {
+ public:
+  explicit Counting(Eigen::VectorXd c) : c_(std::move(c)), h_(diagonal(Eigen::VectorXd::Ones(c_.size()))) {}
+  void set_projection(bool project) override { project_ = project; }
+  int gradients = 0, projected = 0, exact = 0;
+
+ protected:
+  // Counts a request for the gradient / Hessian, and whether to fill it.
+  bool gradient_wanted(Need need, const Eigen::VectorXd* g) {
+    const bool want = need >= Need::Gradient && g;
+    gradients += want;
+    return want;
+  }
+  bool hessian_wanted(Need need, const Eigen::SparseMatrix<double>* const* h) {
+    const bool want = need >= Need::Hessian && h;
+    if (want) ++(project_ ? projected : exact);
+    return want;
+  }
+  Eigen::VectorXd c_;
+  Eigen::SparseMatrix<double> h_;
+  bool project_ = true;
+};
+
 // Φ(q) = Σ ¼ (q_i − c_i)⁴ + ½ (q_i − c_i)²: convex, Newton converges
 // quadratically from afar, passing Adaptive's switch to the exact Hessian
-// on the way. Counts the Hessians it is asked for, by projection.
-class Quartic final : public Objective {
+// on the way.
+class Quartic final : public Counting {
  public:
-  explicit Quartic(Eigen::VectorXd c) : c_(std::move(c)) {
-    h_.resize(c_.size(), c_.size());
-    for (int i = 0; i < c_.size(); ++i) h_.insert(i, i) = 1.0;
-    h_.makeCompressed();
-  }
+  using Counting::Counting;
   double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* gradient,
               const Eigen::SparseMatrix<double>** hessian) override {
     const Eigen::ArrayXd d = (q - c_).array();
-    if (need >= Need::Gradient && gradient) *gradient = (d.cube() + d).matrix();
-    if (need >= Need::Hessian && hessian) {
-      ++(project_ ? projected : exact);
+    if (gradient_wanted(need, gradient)) *gradient = (d.cube() + d).matrix();
+    if (hessian_wanted(need, hessian)) {
       for (int i = 0; i < c_.size(); ++i) h_.coeffRef(i, i) = 3 * d[i] * d[i] + 1;
       *hessian = &h_;
     }
     return (0.25 * d.pow(4) + 0.5 * d.square()).sum();
   }
-  void set_projection(bool project) override { project_ = project; }
-  int projected = 0, exact = 0;
-
- private:
-  Eigen::VectorXd c_;
-  Eigen::SparseMatrix<double> h_;
-  bool project_ = true;
 };
 
 TEST(Newton, AssemblesOneHessianPerIterationAndNoneAtTheConvergedPoint) {
@@ -155,34 +171,19 @@ TEST(Newton, AssemblesOneHessianPerIterationAndNoneAtTheConvergedPoint) {
 // tries it at once (exact_below is huge), finds no descent and falls back to
 // the projected I, which lands on c. The fallback reassembles only the
 // Hessian: the projection leaves the gradient as it is.
-class ExactIndefinite final : public Objective {
+class ExactIndefinite final : public Counting {
  public:
-  explicit ExactIndefinite(Eigen::VectorXd c) : c_(std::move(c)) {
-    h_.resize(c_.size(), c_.size());
-    for (int i = 0; i < c_.size(); ++i) h_.insert(i, i) = 1.0;
-    h_.makeCompressed();
-  }
+  using Counting::Counting;
   double eval(const Eigen::VectorXd& q, Need need, Eigen::VectorXd* gradient,
               const Eigen::SparseMatrix<double>** hessian) override {
     const Eigen::VectorXd d = q - c_;
-    if (need >= Need::Gradient && gradient) {
-      ++gradients;
-      *gradient = d;
-    }
-    if (need >= Need::Hessian && hessian) {
-      ++(project_ ? projected : exact);
+    if (gradient_wanted(need, gradient)) *gradient = d;
+    if (hessian_wanted(need, hessian)) {
       for (int i = 0; i < c_.size(); ++i) h_.coeffRef(i, i) = project_ ? 1.0 : -1.0;
       *hessian = &h_;
     }
     return 0.5 * d.squaredNorm();
   }
-  void set_projection(bool project) override { project_ = project; }
-  int gradients = 0, projected = 0, exact = 0;
-
- private:
-  Eigen::VectorXd c_;
-  Eigen::SparseMatrix<double> h_;
-  bool project_ = true;
 };
 
 TEST(Newton, AdaptiveFallbackToTheProjectedHessianReusesTheGradient) {
