@@ -57,9 +57,9 @@ NewtonResult newton_minimize(Objective& objective, Eigen::VectorXd& q, const New
   }
 
   // Whether H is of the current q. At the start and after a step only the
-  // gradient is evaluated, and the Hessian only once the residual says it is needed: an
-  // iterate that has converged needs none, and one where Adaptive switches
-  // to the exact Hessian needs no projected one.
+  // gradient is evaluated, and the Hessian only once the residual says it
+  // is needed: an iterate that has converged needs none, and one where
+  // Adaptive switches to the exact Hessian needs no projected one.
   bool have_hessian = false;
   double previous_residual = 0;  // of the last iteration, for the forcing term
   for (int it = 0; it < opt.max_iterations; ++it) {

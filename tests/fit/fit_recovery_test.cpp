@@ -78,9 +78,9 @@ void expect_recovered(const FitResult& r, const char* label) {
 // fit simulates them, up to their 1 % noise. Each shipped recovery file's
 // targets are simulated at the truth (data/fits/targets/recovery_truth.toml,
 // the sweater preset's μ, α and β), with each log-parameter through
-// exp(ln θ) as the fit has it, and compared sample by sample in the fit's
-// own scale. With the static line-search expansions the protocols
-// default to, the wale target of recovery.toml is 9.7 % off: the fit's k_w,
+// exp(ln θ) as the fit has it, and compared sample by sample. With the
+// static line-search expansions the protocols default to, the wale target
+// of recovery.toml is 9.7 % off (relative RMS): the fit's k_w,
 // exp(ln 0.03), is 1 ulp from 0.03, and the first load step (a long descent
 // down a flat valley) then ends on another branch.
 TEST(FitRecovery, TargetsAreTheTruthsCurvesToTheNoise) {
