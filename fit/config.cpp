@@ -134,13 +134,6 @@ TargetSpec read_target(const toml::table& table, int index, const std::string& s
   // A candidate far from the optimum may not solve at all: give up on a
   // load step sooner than a lab run would (the curve is then extrapolated).
   o.max_halvings = 4;
-  // No line-search expansions in the static solves: where a load step is a
-  // long descent down a flat valley (a snap), doubling accepted steps makes
-  // where it ends chaotic in the parameters, and the residuals jump. On the
-  // recovery wale pull at the truth, k_w in steps of 0.1 %: 10 of 19 second
-  // differences above 1 % of the curve's maximum (up to 11.6 %) with
-  // expansions, 2 of 19 (at most 1.4 %) without; 24 % more Newton iterations.
-  o.max_expansions = 0;
   std::set<std::string> given;
   const toml::node* pn = r.node("protocol");
   if (!pn) r.missing("protocol");

@@ -86,7 +86,7 @@ void expect_recovered(const FitResult& r, const char* label) {
 TEST(FitRecovery, TargetsAreTheTruthsCurvesToTheNoise) {
   const std::string dir = std::string(KNITCAL_SOURCE_DIR) + "/data/fits/";
   const Material truth = load_material_file(dir + "targets/recovery_truth.toml");
-  for (const char* name : {"recovery", "recovery_damping", "recovery_friction", "recovery_alpha"}) {
+  for (const char* name : {"recovery", "recovery_analytic", "recovery_damping", "recovery_friction", "recovery_alpha"}) {
     const FitProblem pb = load_fit_file(dir + name + ".toml");
     // The truth as the fit evaluates it: a log-parameter is exp(ln θ).
     Material m = truth;
@@ -119,8 +119,8 @@ TEST(FitRecovery, TargetsAreTheTruthsCurvesToTheNoise) {
 }
 
 // Measured (2026-12-21): +0.009 % and +0.019 % in 25 iterations, 152
-// simulations. Before the fit's static solves dropped the line-search
-// expansions it was fragile: the fit's k_w at the truth, 1 ulp from 0.03,
+// simulations. Before the targets set max_expansions=0 (no line-search
+// expansions) it was fragile: the fit's k_w at the truth, 1 ulp from 0.03,
 // simulated a wale curve 9.7 % off its target (the test above), and builds
 // ended at −1.25 % / +1.02 % (jointly d² = 9.21), or stalled at +195 %.
 TEST(FitRecovery, RecoversBendingAndWrappingWithin5Percent) {
