@@ -157,7 +157,7 @@ struct TargetRun {
 
 TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& m,
                      const std::vector<std::string>& families = {}, const SolveGuide* follow = nullptr,
-                     bool record = false) {
+                     bool record = false, StaticPrefixCache* prefixes = nullptr) {
   TargetRun out;
   Curve c;
   std::vector<std::vector<double>> columns;
@@ -165,7 +165,7 @@ TargetRun run_target(const FitProblem& pb, const TargetSpec& t, const Material& 
   try {
     ProtocolOptions options = t.protocol;
     options.sensitivities = families;
-    const ProtocolResult r = run_protocol(pb.swatch, m, t.effects, options, {}, ProtocolGuide{follow, recorded.get()});
+    const ProtocolResult r = run_protocol(pb.swatch, m, t.effects, options, {}, ProtocolGuide{follow, recorded.get()}, prefixes);
     out.guided_solves = r.guided_solves;
     out.guide_fallbacks = r.guide_fallbacks;
     out.guide = recorded;
@@ -229,7 +229,7 @@ struct Job {
 };
 
 std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<Job>& jobs, int threads,
-                               std::atomic<int>& counter) {
+                               std::atomic<int>& counter, StaticPrefixCache* prefixes) {
   std::vector<QueuedJob> queue;
   for (const Job& job : jobs) queue.push_back(QueuedJob{job.after, job.centre});
   std::vector<TargetRun> out(jobs.size());
@@ -237,7 +237,7 @@ std::vector<TargetRun> run_all(const FitProblem& pb, const std::vector<Job>& job
   const std::vector<JobOutcome> outcome = run_queue(queue, threads, [&](std::size_t i) {
     const Job& job = jobs[i];
     const SolveGuide* follow = job.after >= 0 ? out[job.after].guide.get() : job.follow.get();
-    out[i] = run_target(pb, pb.targets[job.target], job.material, job.families, follow, job.record);
+    out[i] = run_target(pb, pb.targets[job.target], job.material, job.families, follow, job.record, prefixes);
     ++counter;
     return out[i].failed;
   });
@@ -370,7 +370,7 @@ class Evaluator {
       // From the centre's own equilibria, so that the run retraces them.
       for (Job& job : jobs) job.follow = e->guide(job.target);
       try {
-        runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
+        runs = run_all(pb_, jobs, pb_.options.threads, simulations_, &prefixes_);
         count_guided(runs);
       } catch (const std::exception& ex) {
         say(std::string("fit: covariance: the sensitivity runs failed (") + ex.what() +
@@ -493,7 +493,7 @@ class Evaluator {
         jobs.push_back(std::move(job));
       }
     }
-    const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
+    const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_, &prefixes_);
     if (need_r && guided) {
       e->guides.clear();
       for (int t = 0; t < T; ++t) e->guides.push_back(runs[job_of[t]].guide);
@@ -638,7 +638,7 @@ class Evaluator {
         }
       jobs.push_back(job);
     }
-    const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_);
+    const std::vector<TargetRun> runs = run_all(pb_, jobs, pb_.options.threads, simulations_, &prefixes_);
     if (need_r) {
       e.r.resize(m_);
       e.complete.clear();
@@ -697,6 +697,9 @@ class Evaluator {
   std::deque<std::shared_ptr<Entry>> cache_;
   std::atomic<int> simulations_{0};
   int guided_solves_ = 0, guide_fallbacks_ = 0;
+  // The static stages of dynamic targets (the mount; release's stretch,
+  // swing's hang), reused by runs that differ only in α, β or the rate.
+  StaticPrefixCache prefixes_;
 };
 
 // One residual (one target sample) as a Ceres block over every parameter
@@ -1018,7 +1021,8 @@ std::vector<std::vector<double>> simulate_targets(const FitProblem& pb, const Ma
   std::vector<Job> jobs;
   for (size_t t = 0; t < pb.targets.size(); ++t) jobs.push_back(Job{material, static_cast<int>(t), {}});
   std::atomic<int> counter{0};
-  const auto runs = run_all(pb, jobs, pb.options.threads, counter);
+  StaticPrefixCache prefixes;  // the rates of one target set share their mount
+  const auto runs = run_all(pb, jobs, pb.options.threads, counter, &prefixes);
   std::vector<std::vector<double>> out;
   if (complete) complete->clear();
   for (const auto& r : runs) {

@@ -20,6 +20,52 @@
 
 namespace knitcal {
 
+// A run's state at the end of a static stage (StaticPrefixCache).
+struct StaticPrefixCache::Entry {
+  Simulator::Snapshot state;
+  Eigen::VectorXd mount;  // the Rig's reference
+  double gauge = 0;
+  std::vector<double> weight;
+  bool mount_searched = false;
+  double mount_force = 0;
+  Curve curve;  // the result so far
+  std::vector<std::pair<std::string, std::vector<double>>> term_energy, extra_columns;
+  std::vector<ProtocolFrame> frames;
+  int load_steps = 0;
+};
+
+StaticPrefixCache::StaticPrefixCache(std::size_t capacity) : capacity_(std::max<std::size_t>(capacity, 1)) {}
+StaticPrefixCache::~StaticPrefixCache() = default;
+
+std::shared_ptr<const StaticPrefixCache::Entry> StaticPrefixCache::find(const std::string& key) const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = entries_.find(key);
+  if (it == entries_.end()) return nullptr;
+  ++hits_;
+  return it->second;
+}
+
+void StaticPrefixCache::store(const std::string& key, std::shared_ptr<const Entry> entry) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (!entries_.emplace(key, std::move(entry)).second) return;  // a concurrent run stored it first
+  ++stores_;
+  order_.push_back(key);
+  while (order_.size() > capacity_) {
+    entries_.erase(order_.front());
+    order_.pop_front();
+  }
+}
+
+int StaticPrefixCache::hits() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return hits_;
+}
+
+int StaticPrefixCache::stores() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return stores_;
+}
+
 namespace {
 
 // The loops' nodes of a set of courses or wales.
@@ -128,6 +174,48 @@ struct Rig {
           model.layout.release(kNodeStride * node + k);
     sim->layout_changed();
     sim->velocity.setZero();
+  }
+
+  // Static stages kept for later runs (StaticPrefixCache): the cache and
+  // this run's key; no reuse when either is unset.
+  StaticPrefixCache* prefixes = nullptr;
+  std::string prefix_key;
+  // Puts back the state an earlier run with the same key had at the end of
+  // `stage`, with the result so far; false when none is kept.
+  bool recall(const std::string& stage, ProtocolResult& r) {
+    if (!prefixes || prefix_key.empty()) return false;
+    const auto e = prefixes->find(prefix_key + "\n[stage]\n" + stage);
+    if (!e) return false;
+    sim->restore(e->state);
+    mount = e->mount;
+    gauge = e->gauge;
+    weight = e->weight;
+    mount_searched = e->mount_searched;
+    mount_force = e->mount_force;
+    sim->options().static_max_iterations = options.max_newton;  // as the stage left it
+    r.curve = e->curve;
+    r.term_energy = e->term_energy;
+    r.extra_columns = e->extra_columns;
+    r.frames = e->frames;
+    r.load_steps = e->load_steps;
+    return true;
+  }
+  // Keeps the state at the end of `stage` for later runs with the same key.
+  void keep(const std::string& stage, const ProtocolResult& r) const {
+    if (!prefixes || prefix_key.empty()) return;
+    auto e = std::make_shared<StaticPrefixCache::Entry>();
+    e->state = sim->snapshot();
+    e->mount = mount;
+    e->gauge = gauge;
+    e->weight = weight;
+    e->mount_searched = mount_searched;
+    e->mount_force = mount_force;
+    e->curve = r.curve;
+    e->term_energy = r.term_energy;
+    e->extra_columns = r.extra_columns;
+    e->frames = r.frames;
+    e->load_steps = r.load_steps;
+    prefixes->store(prefix_key + "\n[stage]\n" + stage, std::move(e));
   }
 
   // Strain of clamp B relative to the mount.
@@ -1026,27 +1114,32 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
     throw ConfigError("--effects", "effects", rig.model.effects.to_string(),
                       "the release protocol recovers dynamically and needs inertia");
   Simulator& sim = *rig.sim;
-  // The reference is the free specimen: clamp B released and the swatch
-  // relaxed (a knit is slack over a range of lengths, so "zero force" alone
-  // does not fix a length), then clamp B gripped again where it came to rest.
-  rig.settle_with_free(rig.clamp_b, "release: relaxing the specimen with one clamp free did not converge",
-                       /*frictionless=*/true);
-  Driver d(rig, stretch_path(rig), 0.0);
-  r.curve.x_name = "strain";
-  r.curve.y_name = "force_N_per_m";
-  add_frame(r, rig, "start", 0.0);
-  sample(r, rig, 0.0, rig.reaction(rig.axis), Branch::Load);
-  const int n = rig.options.load_steps;
+  // The free reference and the quasi-static stretch: a static stage that an
+  // earlier run with the same key may have left (StaticPrefixCache).
   const double target = rig.options.release_strain;
-  for (int i = 1; i <= n; ++i) {
-    if (!d.advance_to(target * i / n)) {
-      r.complete = false;
-      r.stop_reason = "stretch stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
-      return;
+  const int n = rig.options.load_steps;
+  if (!rig.recall("release: stretched", r)) {
+    // The reference is the free specimen: clamp B released and the swatch
+    // relaxed (a knit is slack over a range of lengths, so "zero force" alone
+    // does not fix a length), then clamp B gripped again where it came to rest.
+    rig.settle_with_free(rig.clamp_b, "release: relaxing the specimen with one clamp free did not converge",
+                         /*frictionless=*/true);
+    Driver d(rig, stretch_path(rig), 0.0);
+    r.curve.x_name = "strain";
+    r.curve.y_name = "force_N_per_m";
+    add_frame(r, rig, "start", 0.0);
+    sample(r, rig, 0.0, rig.reaction(rig.axis), Branch::Load);
+    for (int i = 1; i <= n; ++i) {
+      if (!d.advance_to(target * i / n)) {
+        r.complete = false;
+        r.stop_reason = "stretch stopped at strain " + std::to_string(d.p()) + ": " + d.failure;
+        return;
+      }
+      ++r.load_steps;
+      sample(r, rig, d.p(), rig.reaction(rig.axis), Branch::Load);
+      progress(0.4 * i / n, "stretch");
     }
-    ++r.load_steps;
-    sample(r, rig, d.p(), rig.reaction(rig.axis), Branch::Load);
-    progress(0.4 * i / n, "stretch");
+    rig.keep("release: stretched", r);
   }
   // Hold: dynamic, clamps at rest (friction anchors settle).
   sim.velocity.setZero();
@@ -1055,7 +1148,7 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
     sim.step();
     t += sim.time - t0;
   }
-  add_frame(r, rig, "extreme", d.p());
+  add_frame(r, rig, "extreme", target * n / n);  // the stretch's last step (or it returned above)
   // Release clamp B: its DoFs become free; the state right after release is
   // the static equilibrium with the friction anchors where they were.
   rig.free(rig.clamp_b);
@@ -1117,40 +1210,48 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
                       "the swing protocol hangs the swatch under its weight and needs gravity (and a material "
                       "gravity_m_per_s2 that is not zero)");
   Simulator& sim = *rig.sim;
-  // Hang: clamp A let go, static equilibrium under gravity, gripped there.
-  rig.settle_with_free(rig.clamp_a, "swing: the swatch hanging from clamp B did not reach a static equilibrium");
-  const Eigen::VectorXd hang = sim.config;
-  const double z0 = rig.mean_axis(rig.clamp_a, hang, 2);
-  add_frame(r, rig, "start", 0.0);
-  // Deflect clamp A across the swatch; the free nodes follow by their
-  // position between the clamps (1 at A, 0 at B).
-  Path path;
-  path.place = [&rig, hang](double p, Eigen::VectorXd& c) {
-    // Clamp B stays where it holds the hanging swatch (the prediction below
-    // moves every node, the prescribed ones of B included).
-    for (int n : rig.clamp_b)
-      for (int k = 0; k < 3; ++k) c[x_index(n) + k] = hang[x_index(n) + k];
-    for (int n : rig.clamp_a) {
-      for (int k = 0; k < 3; ++k) c[x_index(n) + k] = hang[x_index(n) + k];
-      c[x_index(n) + 2] += p;
-    }
-  };
-  path.predict = [&rig](double p0, double p1, Eigen::VectorXd& c) {
-    for (int n = 0; n < rig.model.layout.num_nodes(); ++n) c[x_index(n) + 2] += (1 - rig.weight[n]) * (p1 - p0);
-  };
-  Driver d(rig, path, 0.0);
-  const int n = rig.options.load_steps;
-  const double amplitude = rig.options.swing_amplitude_m;
-  for (int i = 1; i <= n; ++i) {
-    if (!d.advance_to(amplitude * i / n)) {
-      r.complete = false;
-      r.stop_reason = "deflection stopped at " + std::to_string(d.p()) + " m: " + d.failure;
-      return;
-    }
-    ++r.load_steps;
-    progress(0.2 * i / n, "deflecting");
+  // Hang: clamp A let go, static equilibrium under gravity, gripped there
+  // (the reference, rig.mount), then deflected: a static stage that an
+  // earlier run with the same key may have left (StaticPrefixCache).
+  const bool recalled = rig.recall("swing: hung and deflected", r);
+  if (!recalled) {
+    rig.settle_with_free(rig.clamp_a, "swing: the swatch hanging from clamp B did not reach a static equilibrium");
+    add_frame(r, rig, "start", 0.0);
   }
-  add_frame(r, rig, "extreme", 0.0);  // (frames are labelled by the curve's x: time)
+  const Eigen::VectorXd hang = rig.mount;
+  const double z0 = rig.mean_axis(rig.clamp_a, hang, 2);
+  if (!recalled) {
+    // Deflect clamp A across the swatch; the free nodes follow by their
+    // position between the clamps (1 at A, 0 at B).
+    Path path;
+    path.place = [&rig, hang](double p, Eigen::VectorXd& c) {
+      // Clamp B stays where it holds the hanging swatch (the prediction below
+      // moves every node, the prescribed ones of B included).
+      for (int n : rig.clamp_b)
+        for (int k = 0; k < 3; ++k) c[x_index(n) + k] = hang[x_index(n) + k];
+      for (int n : rig.clamp_a) {
+        for (int k = 0; k < 3; ++k) c[x_index(n) + k] = hang[x_index(n) + k];
+        c[x_index(n) + 2] += p;
+      }
+    };
+    path.predict = [&rig](double p0, double p1, Eigen::VectorXd& c) {
+      for (int n = 0; n < rig.model.layout.num_nodes(); ++n) c[x_index(n) + 2] += (1 - rig.weight[n]) * (p1 - p0);
+    };
+    Driver d(rig, path, 0.0);
+    const int n = rig.options.load_steps;
+    const double amplitude = rig.options.swing_amplitude_m;
+    for (int i = 1; i <= n; ++i) {
+      if (!d.advance_to(amplitude * i / n)) {
+        r.complete = false;
+        r.stop_reason = "deflection stopped at " + std::to_string(d.p()) + " m: " + d.failure;
+        return;
+      }
+      ++r.load_steps;
+      progress(0.2 * i / n, "deflecting");
+    }
+    add_frame(r, rig, "extreme", 0.0);  // (frames are labelled by the curve's x: time)
+    rig.keep("swing: hung and deflected", r);
+  }
   // Let go, from rest.
   rig.free(rig.clamp_a);
   r.curve.x_name = "time_s";
@@ -1254,7 +1355,7 @@ SwatchSpec protocol_swatch_spec(const SwatchSpec& spec, const Material& material
 
 ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material, const Effects& effects,
                             const ProtocolOptions& options, const ProtocolProgress& progress_fn,
-                            ProtocolGuide guide) {
+                            ProtocolGuide guide, StaticPrefixCache* prefixes) {
   const auto t0 = Clock::now();
   if (const std::string problem = options.validate(); !problem.empty()) {
     const OptionProblem p = split_option_problem(problem);
@@ -1314,13 +1415,29 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   r.spec = protocol_swatch_spec(spec_in, material, options);
   auto rig = make_rig(r.spec, material, effects, options);
   rig->sim->set_guide(guide.follow, guide.record);
+  // Static stages are kept only where a run goes on dynamically (α, β and
+  // the rate then matter) and no guide indexes its solves.
+  const bool dynamic = options.rate || options.kind == ProtocolKind::Release || options.kind == ProtocolKind::Swing;
+  if (prefixes && dynamic && !guide.follow && !guide.record && options.sensitivities.empty()) {
+    Material undamped = material;
+    undamped.rayleigh_alpha_per_s = 0;
+    undamped.rayleigh_beta_s = 0;
+    ProtocolOptions any_rate = options;
+    any_rate.rate.reset();
+    rig->prefixes = prefixes;
+    rig->prefix_key = r.spec.to_toml() + undamped.to_toml() + "[effects]\n" + effects.to_string() + "\n" +
+                      protocol_options_toml(any_rate);
+  }
   // The swing's reference is the hanging state, and clamp B carries the
   // swatch's weight: no zero-force search.
   const double mount_tolerance = options.kind == ProtocolKind::Swing ? std::numeric_limits<double>::infinity()
                                  : options.mount_tolerance_N_per_m > 0
                                      ? options.mount_tolerance_N_per_m
                                      : std::max(1e-3, 2e-3 * options.max_force_N_per_m);
-  mount(*rig, mount_tolerance, progress_fn);
+  if (!rig->recall("mount", r)) {
+    mount(*rig, mount_tolerance, progress_fn);
+    rig->keep("mount", r);
+  }
   if (!options.sensitivities.empty() && rig->mount_searched) {
     if (!(std::abs(rig->mount_force) <= mount_tolerance))
       throw NumericalError("analytic sensitivities: the zero-force mount stopped at " +

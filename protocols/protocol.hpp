@@ -9,7 +9,12 @@
 // Quasi-static by default: each load step moves the clamp and solves
 // statics, halving the load step when a solve fails. With `rate` the same
 // path is followed dynamically (inertia and damping on) at that rate.
+#include <cstddef>
+#include <deque>
 #include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -263,9 +268,45 @@ struct ProtocolGuide {
   const SolveGuide* follow = nullptr;
   SolveGuide* record = nullptr;
 };
+
+// The static part of dynamic runs, kept for runs that differ from it only in
+// Rayleigh damping (α, β) or rate, as a fit's damping columns and the rates
+// of one target set do. A dynamic run starts statically: the mount (static
+// whatever the rate), release's quasi-static stretch, swing's hang and
+// deflection; none of it assembles inertia or damping, so it is the same
+// for every α, β and rate. run_protocol with a cache stores the state at the
+// end of each such stage (the simulator's snapshot, the reference, the curve
+// and frames so far) under a key of everything else the run was given (swatch,
+// material with α = β = 0, effects, options without the rate; numbers in
+// round-trip precision), and a later run with the same key restores it
+// instead of solving it again: its curve is bitwise the one it would have
+// computed (Protocol.StaticPrefixCache…). Not used for quasi-static runs
+// (their curve does not depend on α, β), with a solve guide (its states are
+// indexed by solve) or with analytic sensitivities. A restored stage's Newton
+// iterations are not counted again in ProtocolResult::newton_iterations.
+// Thread-safe; keeps the `capacity` most recent stages.
+class StaticPrefixCache {
+ public:
+  struct Entry;  // protocol.cpp
+  explicit StaticPrefixCache(std::size_t capacity = 64);
+  ~StaticPrefixCache();
+  std::shared_ptr<const Entry> find(const std::string& key) const;
+  void store(const std::string& key, std::shared_ptr<const Entry> entry);
+  int hits() const;    // stages restored
+  int stores() const;  // stages stored
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<const Entry>> entries_;
+  std::deque<std::string> order_;  // oldest first
+  std::size_t capacity_;
+  mutable int hits_ = 0;
+  int stores_ = 0;
+};
+
 ProtocolResult run_protocol(const SwatchSpec& spec, const Material& material, const Effects& effects,
                             const ProtocolOptions& options, const ProtocolProgress& progress = {},
-                            ProtocolGuide guide = {});
+                            ProtocolGuide guide = {}, StaticPrefixCache* prefixes = nullptr);
 
 // Writes a result file (format "knitcal", kind "protocol"): the model groups
 // (swatch_io), /curve {x, y, branch} with attributes x_name, y_name,

@@ -432,6 +432,86 @@ TEST(Swing, CourseDirectionHangsAlongTheCoursesAndRecordsItsGravity) {
   EXPECT_NE(config.find("gravity_m_per_s2 = [-9.81, 0.0, 0.0]"), std::string::npos) << config;
 }
 
+// A run that differs from an earlier one only in Rayleigh damping (α, β)
+// or the rate restores the earlier run's static stages from a shared
+// StaticPrefixCache (the mount; release's stretch; swing's hang and
+// deflection) and gives bitwise the curve, frames and figures it gives
+// without the cache, with fewer Newton iterations of its own. Another
+// material (k_b one part in 1e12 off) or a quasi-static run reuses nothing.
+TEST(StaticPrefixCache, RunsThatDifferInDampingOrRateReuseTheStaticStagesBitwise) {
+  struct Case {
+    const char* name;
+    int courses, wales;
+    std::vector<std::string> sets;
+    const char* effects;
+    const char* second_rate;  // the second run's rate ("" keeps the first's)
+    int stages;               // static stages kept: the mount, and release's or swing's own
+  };
+  const std::vector<Case> cases = {
+      {"swing", 8, 3, {"protocol=swing", "load_steps=3", "swing_amplitude_m=0.003", "swing_s=0.02", "frames=1"},
+       "-friction", "", 2},
+      {"tensile at a rate", 4, 4,
+       {"protocol=tensile", "direction=wale", "max_force_N_per_m=0.5", "load_steps=4", "rate=5", "frames=1"}, "",
+       "rate=20", 1},
+      {"release", 4, 4,
+       {"protocol=release", "load_steps=4", "release_strain=0.2", "hold_s=0.004", "recovery_s=0.01", "frames=1"},
+       "", "", 2},
+  };
+  auto same = [](const ProtocolResult& a, const ProtocolResult& b) {
+    bool frames = a.frames.size() == b.frames.size();
+    for (size_t i = 0; frames && i < a.frames.size(); ++i)
+      frames = a.frames[i].label == b.frames[i].label && a.frames[i].x == b.frames[i].x &&
+               a.frames[i].config == b.frames[i].config;
+    const bool release = a.release.has_value() == b.release.has_value() &&
+                         (!a.release || (a.release->residual_strain_after_recovery ==
+                                             b.release->residual_strain_after_recovery &&
+                                         a.release->recovery.y == b.release->recovery.y));
+    return a.curve.x == b.curve.x && a.curve.y == b.curve.y && a.curve.branch == b.curve.branch &&
+           a.term_energy == b.term_energy && a.load_steps == b.load_steps && a.complete == b.complete &&
+           frames && release;
+  };
+  for (const Case& c : cases) {
+    Material first = sweater(), second = sweater();
+    second.rayleigh_alpha_per_s = 3 * first.rayleigh_alpha_per_s;
+    second.rayleigh_beta_s = first.rayleigh_beta_s / 3;
+    ProtocolOptions o1, o2;
+    for (const std::string& s : c.sets) set_protocol_option(o1, s);
+    o2 = o1;
+    if (*c.second_rate) set_protocol_option(o2, c.second_rate);
+    Effects e = protocol_effects(o1);
+    if (*c.effects) e.apply(c.effects);
+    const SwatchSpec spec = preset_swatch("sweater", "garter", c.courses, c.wales);
+    const ProtocolResult plain1 = run_protocol(spec, first, e, o1), plain2 = run_protocol(spec, second, e, o2);
+    StaticPrefixCache prefixes;
+    const ProtocolResult cached1 = run_protocol(spec, first, e, o1, {}, {}, &prefixes);
+    const int stored = prefixes.stores();
+    const ProtocolResult cached2 = run_protocol(spec, second, e, o2, {}, {}, &prefixes);
+    const int hits = prefixes.hits();
+    Material other = second;
+    other.bending_stiffness_N_m2 *= 1 + 1e-12;
+    const ProtocolResult cached3 = run_protocol(spec, other, e, o2, {}, {}, &prefixes);
+    std::printf("  %s: %zu samples; stages stored %d, restored %d; Newton iterations %d plain, %d with the stages "
+                "restored; another k_b restored %d more\n",
+                c.name, plain2.curve.size(), stored, hits, plain2.newton_iterations, cached2.newton_iterations,
+                prefixes.hits() - hits);
+    ASSERT_TRUE(plain1.complete && plain2.complete) << c.name << ": " << plain1.stop_reason << plain2.stop_reason;
+    EXPECT_FALSE(same(plain1, plain2)) << c.name << ": α, β (or the rate) do not change this run";
+    EXPECT_TRUE(same(cached1, plain1)) << c.name;
+    EXPECT_TRUE(same(cached2, plain2)) << c.name;
+    EXPECT_EQ(stored, c.stages) << c.name;
+    EXPECT_EQ(hits, c.stages) << c.name << ": not every stage was restored";
+    EXPECT_LT(cached2.newton_iterations, plain2.newton_iterations) << c.name;
+    EXPECT_EQ(prefixes.hits(), hits) << c.name << ": another material restored a stage";
+    EXPECT_TRUE(cached3.complete) << c.name;
+  }
+  // A quasi-static run keeps nothing: its curve does not depend on α, β.
+  ProtocolOptions o;
+  for (const char* s : {"protocol=tensile", "max_force_N_per_m=0.5", "load_steps=3"}) set_protocol_option(o, s);
+  StaticPrefixCache prefixes;
+  run_protocol(preset_swatch("sweater", "garter", 4, 4), sweater(), protocol_effects(o), o, {}, {}, &prefixes);
+  EXPECT_EQ(prefixes.stores(), 0);
+}
+
 // Stretch past sliding onset, release: friction keeps a residual strain
 // that recovery does not raise; without friction, or with friction large
 // enough that nothing slides, the swatch returns to its free length (the
