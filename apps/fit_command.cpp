@@ -70,6 +70,8 @@ void register_fit(CLI::App& app) {
       } else {
         std::printf("%s after %d iterations, %d simulations, %.1f s: %s\n", r.converged ? "converged" : "NOT converged",
                     r.history.empty() ? 0 : r.history.back().iteration, r.simulations, r.wall_s, r.message.c_str());
+        if (r.static_stages_restored > 0)
+          std::printf("  static stages of dynamic runs restored instead of solved: %d\n", r.static_stages_restored);
         for (size_t j = 0; j < r.names.size(); ++j)
           std::printf("  %-6s %.6g ± %.3g  (start %.4g)%s%s\n", r.names[j].c_str(), r.value[j], r.std[j], r.start[j],
                       r.determined[j] ? "" : "  NOT DETERMINED by these targets",

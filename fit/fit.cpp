@@ -288,6 +288,7 @@ class Evaluator {
   // those that fell back to their own warm start (guided_differences).
   int guided_solves() const { return guided_solves_; }
   int guide_fallbacks() const { return guide_fallbacks_; }
+  int static_stages_restored() const { return prefixes_.hits(); }
 
   struct Entry {
     std::vector<double> theta;
@@ -1238,6 +1239,7 @@ FitResult run_fit(const FitProblem& pb, const FitRunOptions& run) {
   res.simulations = state.simulations0 + ev.simulations();
   res.guided_solves = ev.guided_solves();
   res.guide_fallbacks = ev.guide_fallbacks();
+  res.static_stages_restored = ev.static_stages_restored();
   for (int j = 0; j < p; ++j) {
     const ParameterSpec& ps = pb.parameters[j];
     res.names.push_back(ps.name);

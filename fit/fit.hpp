@@ -203,6 +203,10 @@ struct FitResult {
   // (FitOptions::guided_differences), and those that fell back to their own
   // warm start; counted by this invocation only (not checkpointed).
   int guided_solves = 0, guide_fallbacks = 0;
+  // Static stages of dynamic runs (the mount, release's stretch, swing's
+  // hang) restored instead of solved, because an earlier run differed only
+  // in α, β or the rate (StaticPrefixCache); this invocation only.
+  int static_stages_restored = 0;
   double wall_s = 0;
   double residual_sigma = 0;   // √(2 cost / (m − p)): the residual scale the covariance uses
   bool resumed = false;

@@ -55,6 +55,7 @@ void write_fit_result(const std::string& path, const FitProblem& pb, const FitRe
   f.attr("/fit", "simulations", static_cast<std::int64_t>(r.simulations));
   f.attr("/fit", "guided_solves", static_cast<std::int64_t>(r.guided_solves));
   f.attr("/fit", "guide_fallbacks", static_cast<std::int64_t>(r.guide_fallbacks));
+  f.attr("/fit", "static_stages_restored", static_cast<std::int64_t>(r.static_stages_restored));
   f.attr("/fit", "guided_differences", static_cast<std::int64_t>(pb.options.guided_differences ? 1 : 0));
   f.attr("/fit", "wall_s", r.wall_s, "s");
   f.attr("/fit", "jacobian", pb.options.jacobian);
@@ -160,6 +161,7 @@ std::string fit_json(const FitResult& r) {
   o << "], \"cost\": " << json_number(r.cost) << ", \"edm\": " << json_number(r.edm) << ", \"iterations\": "
     << (r.history.empty() ? 0 : r.history.back().iteration) << ", \"simulations\": " << r.simulations
     << ", \"guided_solves\": " << r.guided_solves << ", \"guide_fallbacks\": " << r.guide_fallbacks
+    << ", \"static_stages_restored\": " << r.static_stages_restored
     << ", \"wall_s\": " << json_number(r.wall_s) << ", \"resumed\": " << (r.resumed ? "true" : "false") << "}";
   return o.str();
 }

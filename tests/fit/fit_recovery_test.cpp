@@ -136,6 +136,7 @@ TEST(FitRecovery, RecoversBendingAndWrappingWithin5Percent) {
   // has a noise floor from the Newton tolerance, and LM may end on rejected
   // steps at max_iterations; the answer is what is checked.)
   EXPECT_LT(std::abs(r.correlation[0][1]), 1.0);
+  EXPECT_EQ(r.static_stages_restored, 0) << "quasi-static runs keep no static stages (α, β do not enter them)";
 
   // The result file's layout.
   const h5::File f = h5::File::open(out.string());
@@ -379,8 +380,12 @@ TEST(FitRecovery, AlphaAndBetaFromASwing) {
     EXPECT_LT(std::abs(err) / truth[j], 0.10) << r.names[j];
     EXPECT_LT(std::abs(err), 3 * r.std[j]) << r.names[j];
   }
-  std::printf("[measured] swing: correlation %.3f; %d iterations, %d simulations, %.1f s\n", r.correlation[0][1],
-              r.history.empty() ? 0 : r.history.back().iteration, r.simulations, r.wall_s);
+  std::printf("[measured] swing: correlation %.3f; %d iterations, %d simulations, %.1f s; %d static stages restored\n",
+              r.correlation[0][1], r.history.empty() ? 0 : r.history.back().iteration, r.simulations, r.wall_s,
+              r.static_stages_restored);
+  // k_b and k_w are held: every run after the first of each target restores
+  // its static stages (swing: mount and hang; the rate pull: its mount).
+  EXPECT_GE(r.static_stages_restored, r.simulations - 4);
   for (const auto& t : r.targets) {
     std::printf("[measured] swing: target %s: relative RMS %.3f %% (noise 1 %%)\n", t.name.c_str(),
                 100 * t.relative_rms);
