@@ -98,6 +98,33 @@ void write_protocol_result(const std::string& path, const ProtocolResult& r, con
     f.write("/regimes/intercepts",
             std::vector<double>(r.regimes->intercepts.begin(), r.regimes->intercepts.end()), {3}, "N/m");
   }
+  if (!r.solves.empty()) {
+    f.create_group("/solves");
+    const std::uint64_t n = r.solves.size();
+    std::vector<std::int32_t> sample, dynamic, converged, restored, iterations, backtracks;
+    std::vector<double> residual, wall;
+    for (const SolveRecord& s : r.solves) {
+      sample.push_back(s.sample);
+      dynamic.push_back(s.dynamic ? 1 : 0);
+      converged.push_back(s.converged ? 1 : 0);
+      restored.push_back(s.restored ? 1 : 0);
+      iterations.push_back(s.newton_iterations);
+      backtracks.push_back(s.line_search_steps);
+      residual.push_back(s.residual);
+      wall.push_back(s.wall_s);
+    }
+    f.write("/solves/sample", sample, {n});
+    f.write("/solves/dynamic", dynamic, {n});
+    f.write("/solves/converged", converged, {n});
+    f.write("/solves/restored", restored, {n});
+    f.write("/solves/newton_iterations", iterations, {n});
+    f.write("/solves/line_search_steps", backtracks, {n});
+    f.write("/solves/residual", residual, {n}, "1");
+    f.write("/solves/wall_s", wall, {n}, "s");
+    f.attr("/solves", "meaning",
+           "one row per solve in the order taken: sample = curve samples recorded before it; dynamic = a time "
+           "step; restored = kept from an earlier run, not solved in this one; residual force-scaled");
+  }
   f.create_group("/frames");
   int i = 0;
   for (const ProtocolFrame& fr : r.frames) {

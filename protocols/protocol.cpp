@@ -32,6 +32,7 @@ struct StaticPrefixCache::Entry {
   std::vector<std::pair<std::string, std::vector<double>>> term_energy, extra_columns;
   std::vector<ProtocolFrame> frames;
   int load_steps = 0;
+  std::vector<SolveRecord> solves;
 };
 
 StaticPrefixCache::StaticPrefixCache(std::size_t capacity) : capacity_(std::max<std::size_t>(capacity, 1)) {}
@@ -89,7 +90,16 @@ struct Rig {
   double gauge = 0;                   // distance between the clamps' centroids along axis, m
   double width = 0;                   // clamp width, m
   std::vector<double> weight;         // per node: position between the clamps (0 at A, 1 at B)
-  int solves = 0, newton = 0, failed = 0;
+  int newton = 0, failed = 0;
+  // Every solve so far (ProtocolResult::solves), each tied to the number of
+  // samples `curve` held when it was taken.
+  std::vector<SolveRecord> log;
+  const Curve* curve = nullptr;
+  void count(const StepStats& st, bool dynamic) {
+    newton += st.newton_iterations;
+    log.push_back(SolveRecord{curve ? static_cast<int>(curve->size()) : 0, dynamic, st.converged, false,
+                              st.newton_iterations, st.line_search_steps, st.residual, st.wall_s});
+  }
   // Analytic sensitivities (options.sensitivities): the exact Hessian's
   // Cholesky factor, whether the mount searched for zero force, and the
   // mount gauge's d X_B / d ln θ per family.
@@ -158,7 +168,9 @@ struct Rig {
         model.material.friction_coefficient = 0;
         sim->options().consistent_friction = true;
       }
-      converged = sim->solve_static().converged;
+      const StepStats st = sim->solve_static();
+      count(st, false);
+      converged = st.converged;
     }
     if (!converged) throw NumericalError(what);
     sim->options().static_max_iterations = options.max_newton;
@@ -198,6 +210,8 @@ struct Rig {
     r.extra_columns = e->extra_columns;
     r.frames = e->frames;
     r.load_steps = e->load_steps;
+    log = e->solves;
+    for (SolveRecord& s : log) s.restored = true;
     return true;
   }
   // Keeps the state at the end of `stage` for later runs with the same key.
@@ -215,6 +229,7 @@ struct Rig {
     e->extra_columns = r.extra_columns;
     e->frames = r.frames;
     e->load_steps = r.load_steps;
+    e->solves = log;
     prefixes->store(prefix_key + "\n[stage]\n" + stage, std::move(e));
   }
 
@@ -303,8 +318,7 @@ class Driver {
             path_.place(next, rig_.sim->config);
           }
           const StepStats st = rig_.sim->solve_static();
-          ++rig_.solves;
-          rig_.newton += st.newton_iterations;
+          rig_.count(st, false);
           ok = st.converged && rig_.sim->config.allFinite();
           if (!ok) failure = "static solve did not converge (residual " + std::to_string(st.residual) + ")";
         }
@@ -342,8 +356,7 @@ class Driver {
         const double t0 = sim.time;
         const StepStats st = sim.step();
         sim.options().time_step = saved;
-        ++rig_.solves;
-        rig_.newton += st.newton_iterations;
+        rig_.count(st, true);
         left -= sim.time - t0;
       }
     } catch (const NumericalError& e) {
@@ -543,13 +556,11 @@ void mount(Rig& rig, double force_tolerance, const ProtocolProgress& progress) {
         throw NumericalError(std::string("mounting the swatch: the relaxation flow from the layout failed: ") +
                              e.what());
       }
-      rig.newton += flow.newton_iterations;
-      rig.solves += rig.options.mount_flow_steps;
+      rig.count(flow, true);
     }
     st = rig.sim->solve_static();
   }
-  ++rig.solves;
-  rig.newton += st.newton_iterations;
+  rig.count(st, false);
   if (!st.converged)
     throw NumericalError("mounting the swatch: the static solve from the layout did not converge (residual " +
                          std::to_string(st.residual) + " after " + std::to_string(st.newton_iterations) +
@@ -896,8 +907,7 @@ void run_shear(Rig& rig, ProtocolResult& r, const Progress& progress) {
         path.predict(p, p, rig.sim->config);
         path.place(p, rig.sim->config);
         const StepStats st = rig.sim->solve_static();
-        ++rig.solves;
-        rig.newton += st.newton_iterations;
+        rig.count(st, false);
         if (!st.converged || !rig.sim->config.allFinite()) {
           // Undone, and the next correction at most half as far.
           ++rig.failed;
@@ -1145,7 +1155,7 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
   sim.velocity.setZero();
   for (double t = 0; t < rig.options.hold_s - 1e-12;) {
     const double t0 = sim.time;
-    sim.step();
+    rig.count(sim.step(), true);
     t += sim.time - t0;
   }
   add_frame(r, rig, "extreme", target * n / n);  // the stretch's last step (or it returned above)
@@ -1155,6 +1165,7 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
   sim.options().project_static_anchors = false;
   sim.options().static_max_iterations = 2000;
   const StepStats st = sim.solve_static();
+  rig.count(st, false);
   sim.options().project_static_anchors = true;
   if (!st.converged) {
     r.complete = false;
@@ -1175,8 +1186,7 @@ void run_release(Rig& rig, ProtocolResult& r, const Progress& progress) {
       sim.options().time_step = std::min(saved, rig.options.recovery_s - (sim.time - t_start));
       const StepStats s = sim.step();
       sim.options().time_step = saved;
-      ++rig.solves;
-      rig.newton += s.newton_iterations;
+      rig.count(s, true);
       rel.recovery.add(sim.time - t_start, rig.strain_b());
       progress(0.4 + 0.6 * (sim.time - t_start) / rig.options.recovery_s, "recovery");
     }
@@ -1265,8 +1275,7 @@ void run_swing(Rig& rig, ProtocolResult& r, const Progress& progress) {
       sim.options().time_step = std::min(saved, rig.options.swing_s - (sim.time - t_start));
       const StepStats s = sim.step();
       sim.options().time_step = saved;
-      ++rig.solves;
-      rig.newton += s.newton_iterations;
+      rig.count(s, true);
       sample(r, rig, sim.time - t_start, rig.mean_axis(rig.clamp_a, sim.config, 2) - z0, Branch::Load);
       progress(0.2 + 0.8 * (sim.time - t_start) / rig.options.swing_s, "swinging");
     }
@@ -1414,6 +1423,7 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   progress(0.0, options.compensate ? "rest-shape compensation" : "mounting");
   r.spec = protocol_swatch_spec(spec_in, material, options);
   auto rig = make_rig(r.spec, material, effects, options);
+  rig->curve = &r.curve;
   rig->sim->set_guide(guide.follow, guide.record);
   // Static stages are kept only where a run goes on dynamically (α, β and
   // the rate then matter) and no guide indexes its solves.
@@ -1459,6 +1469,7 @@ ProtocolResult run_protocol(const SwatchSpec& spec_in, const Material& material,
   }
   r.newton_iterations = rig->newton;
   r.failed_solves = rig->failed;
+  r.solves = std::move(rig->log);
   r.guided_solves = rig->sim->guided_solves();
   r.guide_fallbacks = rig->sim->guide_fallbacks();
   if (r.curve.size() >= 3) {

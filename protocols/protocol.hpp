@@ -179,6 +179,23 @@ struct ProtocolFrame {
   Eigen::VectorXd config;
 };
 
+// One solve of a run, in the order taken: a static solve (the mount, a step
+// of its zero-force search, a load step or a retry of one, a pre-tension
+// correction, release's settle of the free specimen) or a time step (a
+// dynamic load step, hold, recovery or swing; the mount's relaxation flow is
+// one record for all its steps). A time step that fails even after its
+// halvings stops the run and leaves no record.
+struct SolveRecord {
+  int sample = 0;            // curve samples recorded before it: it led to sample `sample`
+  bool dynamic = false;      // a time step (or the mount's flow), else a static solve
+  bool converged = false;    // a static solve that did not is retried smaller or stops the run
+  bool restored = false;     // kept from an earlier run (StaticPrefixCache), not solved in this one
+  int newton_iterations = 0;
+  int line_search_steps = 0;  // step halvings of Newton's line search
+  double residual = 0;       // force-scaled, at the end of the solve
+  double wall_s = 0;
+};
+
 struct ProtocolResult {
   ProtocolOptions options;
   SwatchSpec spec;          // as simulated (compensated when asked)
@@ -191,8 +208,9 @@ struct ProtocolResult {
   bool complete = true;
   std::string stop_reason;  // why an incomplete run stopped
   int load_steps = 0;       // load steps taken (after halvings)
-  int newton_iterations = 0;
+  int newton_iterations = 0;  // over the solves of this run (not the restored ones)
   int failed_solves = 0;    // solves retried with a smaller step
+  std::vector<SolveRecord> solves;  // every solve, restored ones included (relax: none)
   double wall_s = 0;
   std::optional<ReleaseFigures> release;
   std::optional<RelaxFigures> relax;
@@ -283,7 +301,8 @@ struct ProtocolGuide {
 // computed (Protocol.StaticPrefixCache…). Not used for quasi-static runs
 // (their curve does not depend on α, β), with a solve guide (its states are
 // indexed by solve) or with analytic sensitivities. A restored stage's Newton
-// iterations are not counted again in ProtocolResult::newton_iterations.
+// iterations are not counted again in ProtocolResult::newton_iterations; its
+// solves are in ProtocolResult::solves, flagged restored.
 // Thread-safe; keeps the `capacity` most recent stages.
 class StaticPrefixCache {
  public:

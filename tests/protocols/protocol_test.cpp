@@ -82,6 +82,67 @@ TEST(Tensile, LoadingStartsAtZeroAndIsMonotone) {
   EXPECT_FALSE(r.curve.select(Branch::Unload).empty());
 }
 
+// Newton iterations of a run's own solves (restored stages excluded, as in
+// ProtocolResult::newton_iterations) or of all of them.
+int logged_iterations(const ProtocolResult& r, bool with_restored = false) {
+  int n = 0;
+  for (const SolveRecord& s : r.solves)
+    if (with_restored || !s.restored) n += s.newton_iterations;
+  return n;
+}
+
+// The solve log accounts for every Newton iteration of the run, in order:
+// the mount first (before any sample), then the load steps, each tied to
+// the sample it led to; and it is written to /solves.
+TEST(Tensile, SolveLogAccountsForEveryNewtonIteration) {
+  const ProtocolResult& r = tensile_frictionless();
+  ASSERT_TRUE(r.complete) << r.stop_reason;
+  ASSERT_FALSE(r.solves.empty());
+  EXPECT_EQ(logged_iterations(r), r.newton_iterations);
+  EXPECT_EQ(r.solves.front().sample, 0) << "the mount comes before the first sample";
+  int failed = 0, most = 0;
+  size_t most_at = 0;
+  for (size_t i = 0; i < r.solves.size(); ++i) {
+    const SolveRecord& s = r.solves[i];
+    EXPECT_FALSE(s.dynamic || s.restored);
+    EXPECT_LE(s.sample, static_cast<int>(r.curve.size()));
+    if (i > 0) EXPECT_GE(s.sample, r.solves[i - 1].sample);
+    if (s.converged) EXPECT_LE(s.residual, 1e-6);
+    failed += s.converged ? 0 : 1;
+    if (s.sample > 0 && s.newton_iterations > most) {
+      most = s.newton_iterations;
+      most_at = i;
+    }
+  }
+  EXPECT_GE(failed, r.failed_solves);
+  // Every recorded sample after the first was preceded by a converged solve.
+  for (size_t k = 1; k < r.curve.size(); ++k)
+    EXPECT_TRUE(std::any_of(r.solves.begin(), r.solves.end(),
+                            [&](const SolveRecord& s) { return s.sample == static_cast<int>(k) && s.converged; }))
+        << "sample " << k;
+  std::printf("  %zu solves, %d Newton iterations (mount %d); the largest load step %d, at strain %.3f\n",
+              r.solves.size(), r.newton_iterations, r.solves.front().newton_iterations, most,
+              r.curve.x[std::min<size_t>(r.solves[most_at].sample, r.curve.size() - 1)]);
+
+  const std::string path = ::testing::TempDir() + "solve_log.h5";
+  write_protocol_result(path, r, "test");
+  const h5::File f = h5::File::open(path);
+  const std::vector<std::int32_t> its = f.read_ints("/solves/newton_iterations");
+  const std::vector<std::int32_t> sample = f.read_ints("/solves/sample");
+  const std::vector<double> residual = f.read_doubles("/solves/residual");
+  std::remove(path.c_str());
+  ASSERT_EQ(its.size(), r.solves.size());
+  ASSERT_EQ(sample.size(), r.solves.size());
+  ASSERT_EQ(residual.size(), r.solves.size());
+  long sum = 0;
+  for (size_t i = 0; i < its.size(); ++i) {
+    sum += its[i];
+    EXPECT_EQ(sample[i], r.solves[i].sample);
+    EXPECT_EQ(residual[i], r.solves[i].residual);
+  }
+  EXPECT_EQ(sum, r.newton_iterations);
+}
+
 // Without friction the cycle is nearly reversible; with friction it shows a
 // clear hysteresis. Measured: RT 92 % without friction (the residual loss is
 // elastic snap-through between neighbouring equilibria, README), ≈ 10 % with it.
@@ -503,6 +564,26 @@ TEST(StaticPrefixCache, RunsThatDifferInDampingOrRateReuseTheStaticStagesBitwise
     EXPECT_LT(cached2.newton_iterations, plain2.newton_iterations) << c.name;
     EXPECT_EQ(prefixes.hits(), hits) << c.name << ": another material restored a stage";
     EXPECT_TRUE(cached3.complete) << c.name;
+    // The restored run's solve log is the plain run's, solve for solve: the
+    // stages' solves flagged restored, and its own iterations the rest.
+    for (const ProtocolResult* x : {&plain1, &plain2, &cached1, &cached2, &cached3})
+      EXPECT_EQ(logged_iterations(*x), x->newton_iterations) << c.name;
+    EXPECT_EQ(logged_iterations(cached2, true), plain2.newton_iterations) << c.name;
+    ASSERT_EQ(cached2.solves.size(), plain2.solves.size()) << c.name;
+    size_t restored = 0;
+    for (size_t i = 0; i < cached2.solves.size(); ++i) {
+      const SolveRecord &a = cached2.solves[i], &b = plain2.solves[i];
+      EXPECT_TRUE(a.newton_iterations == b.newton_iterations && a.residual == b.residual &&
+                  a.sample == b.sample && a.dynamic == b.dynamic && a.converged == b.converged)
+          << c.name << ": solve " << i;
+      EXPECT_FALSE(b.restored || cached1.solves[std::min(i, cached1.solves.size() - 1)].restored) << c.name;
+      if (a.restored) {
+        EXPECT_EQ(i, restored) << c.name << ": restored solves come first";
+        ++restored;
+      }
+    }
+    EXPECT_GT(restored, 0u) << c.name;
+    EXPECT_LT(restored, cached2.solves.size()) << c.name;
   }
   // A quasi-static run keeps nothing: its curve does not depend on α, β.
   ProtocolOptions o;
