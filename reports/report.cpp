@@ -705,6 +705,68 @@ void steps_section(Builder& b) {
        << "| solver wall time | " << num(wall, 3) << " s |\n\n";
 }
 
+// A protocol run's solves (/solves): where its Newton iterations went.
+void solves_section(Builder& b, const std::optional<CurveData>& curve) {
+  const ResultFile& rf = b.rf;
+  if (!rf.h5().exists("/solves/newton_iterations")) return;
+  const auto newton = rf.h5().read_ints("/solves/newton_iterations");
+  const auto sample = rf.h5().read_ints("/solves/sample");
+  const auto dynamic = rf.h5().read_ints("/solves/dynamic");
+  const auto converged = rf.h5().read_ints("/solves/converged");
+  const auto restored = rf.h5().read_ints("/solves/restored");
+  const auto backtracks = rf.h5().read_ints("/solves/line_search_steps");
+  const auto wall = rf.h5().read_doubles("/solves/wall_s");
+  const size_t n = newton.size();
+  for (const auto* v : {&sample, &dynamic, &converged, &restored, &backtracks})
+    if (v->size() != n) throw InputError(rf.path() + ": the /solves datasets differ in length");
+  if (wall.size() != n || n == 0) return;
+  long long own = 0, halvings = 0;
+  int n_dynamic = 0, n_failed = 0, n_restored = 0;
+  size_t most = 0;
+  double seconds = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (restored[i]) {
+      ++n_restored;
+    } else {
+      own += newton[i];
+      seconds += wall[i];
+    }
+    halvings += backtracks[i];
+    n_dynamic += dynamic[i] ? 1 : 0;
+    n_failed += converged[i] ? 0 : 1;
+    if (newton[i] > newton[most]) most = i;
+  }
+  auto x_of = [&](size_t i) -> double {
+    if (!curve || curve->x.empty()) return kNaN;
+    return curve->x[std::min<size_t>(static_cast<size_t>(std::max(sample[i], 0)), curve->x.size() - 1)];
+  };
+  b.md << "## Solves\n\n| | |\n|---|---|\n| solves | " << n << " (" << n - n_dynamic << " static, " << n_dynamic
+       << " time steps) |\n| Newton iterations | " << own << " (max " << newton[most] << " in one solve, solve "
+       << most + 1 << ", before the sample at x = " << num(x_of(most)) << ") |\n"
+       << "| line-search halvings | " << halvings << " |\n| solves not converged (retried smaller) | " << n_failed
+       << " |\n";
+  if (n_restored > 0) b.md << "| restored from an earlier run, not solved | " << n_restored << " |\n";
+  b.md << "| solver wall time | " << num(seconds, 3) << " s |\n\n";
+  b.figure("solves", "Newton iterations per solve", 900, 500, [&](GnuplotFigure& fig) {
+    std::ostringstream kept, fresh;
+    for (size_t i = 0; i < n; ++i)
+      (restored[i] ? kept : fresh) << i + 1 << " " << std::max(newton[i], 1) << "\n";
+    auto& s = fig.script();
+    s << "set title 'Newton iterations per solve, in the order taken'\nset xlabel 'solve'\n"
+      << "set ylabel 'Newton iterations'\nset logscale y\nset grid lc rgb '#dddddd'\n"
+      << "set xrange [0:" << n + 1 << "]\nset key top right\n";
+    std::vector<std::string> plots;
+    if (n_restored < static_cast<int>(n))
+      plots.push_back(fig.data("solves.dat", fresh.str()) + " using 1:2 with impulses lw 2 lc rgb '#1f5fbf' title 'solved'");
+    if (n_restored > 0)
+      plots.push_back(fig.data("restored.dat", kept.str()) +
+                      " using 1:2 with impulses lw 2 lc rgb '#bbbbbb' title 'restored'");
+    s << "plot ";
+    for (size_t i = 0; i < plots.size(); ++i) s << (i ? ", \\\n     " : "") << plots[i];
+    s << "\n";
+  });
+}
+
 // ---------------------------------------------------------------------------
 // Swatch pictures.
 
@@ -814,10 +876,12 @@ ReportSummary write_report(const std::string& h5_path, const std::string& out_di
   switch (rf.kind()) {
     case ResultKind::Protocol: {
       run_status(b);
-      if (auto c = rf.curve()) curve_section(b, *c);
+      const auto c = rf.curve();
+      if (c) curve_section(b, *c);
       kes_section(b);
       if (auto r = rf.release()) release_section(b, *r);
       if (auto r = rf.relax()) relax_section(b, *r);
+      solves_section(b, c);
       break;
     }
     case ResultKind::Fit: {

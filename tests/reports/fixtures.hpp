@@ -227,6 +227,18 @@ inline void write_protocol(const std::string& path, SyntheticProtocol kind) {
     f.attr("/release", "residual_strain_at_release", e.front(), "1");
     f.attr("/release", "residual_strain_after_recovery", e.back(), "1");
     f.attr("/release", "mean_sliding_m", 1.7e-4, "m");
+    // Its solves: the mount and a stretch step restored from an earlier run,
+    // three hold steps, a failed static solve and the one after release.
+    f.create_group("/solves");
+    const std::uint64_t m = 7;
+    f.write("/solves/sample", std::vector<std::int32_t>{0, 1, 2, 2, 2, 2, 2}, {m});
+    f.write("/solves/dynamic", std::vector<std::int32_t>{0, 0, 1, 1, 1, 0, 0}, {m});
+    f.write("/solves/converged", std::vector<std::int32_t>{1, 1, 1, 1, 1, 0, 1}, {m});
+    f.write("/solves/restored", std::vector<std::int32_t>{1, 1, 0, 0, 0, 0, 0}, {m});
+    f.write("/solves/newton_iterations", std::vector<std::int32_t>{40, 12, 3, 3, 3, 25, 7}, {m});
+    f.write("/solves/line_search_steps", std::vector<std::int32_t>{5, 1, 0, 0, 0, 9, 2}, {m});
+    f.write("/solves/residual", std::vector<double>{1e-7, 1e-7, 2e-7, 3e-7, 1e-7, 0.4, 5e-7}, {m}, "1");
+    f.write("/solves/wall_s", std::vector<double>{0.4, 0.1, 0.02, 0.02, 0.02, 0.3, 0.05}, {m}, "s");
   }
   f.create_group("/frames");
   write_frame(f, 0, model.swatch.config, "start", 0);

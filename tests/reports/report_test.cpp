@@ -126,11 +126,19 @@ TEST(Report, ReleaseStrainAgainstTime) {
   TempDir tmp;
   testing::write_protocol(tmp / "r.h5", testing::SyntheticProtocol::Release);
   const ReportSummary s = write_report(tmp / "r.h5", tmp / "out", quick());
-  expect_figures(s, {"curve.png", "release.png"});
-  EXPECT_EQ(s.files.size(), 3u);  // no swatch pictures asked for
+  expect_figures(s, {"curve.png", "release.png", "solves.png"});
+  EXPECT_EQ(s.files.size(), 4u);  // no swatch pictures asked for
   const std::string md = read(s.dir + "/report.md");
   EXPECT_NE(md.find("| residual strain at release | 0.15 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| mean sliding | 0.17 mm of yarn |"), std::string::npos) << md;
+  // The solves table counts the run's own iterations and time, not the restored ones'.
+  EXPECT_NE(md.find("| solves | 7 (4 static, 3 time steps) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| Newton iterations | 41 (max 40 in one solve, solve 1, before the sample at x = 0) |"),
+            std::string::npos) << md;
+  EXPECT_NE(md.find("| line-search halvings | 17 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| solves not converged (retried smaller) | 1 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| restored from an earlier run, not solved | 2 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| solver wall time | 0.41 s |"), std::string::npos) << md;
   testing::keep(s.dir, "release");
 }
 
