@@ -719,33 +719,37 @@ void solves_section(Builder& b, const std::optional<CurveData>& curve) {
   const size_t n = newton.size();
   for (const auto* v : {&sample, &dynamic, &converged, &restored, &backtracks})
     if (v->size() != n) throw InputError(rf.path() + ": the /solves datasets differ in length");
-  if (wall.size() != n || n == 0) return;
+  if (wall.size() != n) throw InputError(rf.path() + ": the /solves datasets differ in length");
+  // Counts and times are of this run's own solves; restored ones were
+  // solved by an earlier run.
   long long own = 0, halvings = 0;
   int n_dynamic = 0, n_failed = 0, n_restored = 0;
-  size_t most = 0;
+  std::optional<size_t> most;
   double seconds = 0;
   for (size_t i = 0; i < n; ++i) {
     if (restored[i]) {
       ++n_restored;
-    } else {
-      own += newton[i];
-      seconds += wall[i];
+      continue;
     }
-    halvings += backtracks[i];
     n_dynamic += dynamic[i] ? 1 : 0;
+    own += newton[i];
+    seconds += wall[i];
+    halvings += backtracks[i];
     n_failed += converged[i] ? 0 : 1;
-    if (newton[i] > newton[most]) most = i;
+    if (!most || newton[i] > newton[*most]) most = i;
   }
+  if (!most) return;  // nothing solved in this run
   auto x_of = [&](size_t i) -> double {
     if (!curve || curve->x.empty()) return kNaN;
     return curve->x[std::min<size_t>(static_cast<size_t>(std::max(sample[i], 0)), curve->x.size() - 1)];
   };
-  b.md << "## Solves\n\n| | |\n|---|---|\n| solves | " << n << " (" << n - n_dynamic << " static, " << n_dynamic
-       << " time steps) |\n| Newton iterations | " << own << " (max " << newton[most] << " in one solve, solve "
-       << most + 1 << ", before the sample at x = " << num(x_of(most)) << ") |\n"
+  b.md << "## Solves\n\n| | |\n|---|---|\n| solves | " << n - n_restored << " (" << n - n_restored - n_dynamic << " static, " << n_dynamic
+       << " time steps) |\n| Newton iterations | " << own << " (max " << newton[*most] << " in one solve, solve "
+       << *most + 1 << ", before the sample at x = " << num(x_of(*most)) << ") |\n"
        << "| line-search halvings | " << halvings << " |\n| solves not converged (retried smaller) | " << n_failed
        << " |\n";
-  if (n_restored > 0) b.md << "| restored from an earlier run, not solved | " << n_restored << " |\n";
+  if (n_restored > 0)
+    b.md << "| solves restored from an earlier run (in no other row) | " << n_restored << " |\n";
   b.md << "| solver wall time | " << num(seconds, 3) << " s |\n\n";
   b.figure("solves", "Newton iterations per solve", 900, 500, [&](GnuplotFigure& fig) {
     std::ostringstream kept, fresh;
@@ -756,8 +760,8 @@ void solves_section(Builder& b, const std::optional<CurveData>& curve) {
       << "set ylabel 'Newton iterations'\nset logscale y\nset grid lc rgb '#dddddd'\n"
       << "set xrange [0:" << n + 1 << "]\nset key top right\n";
     std::vector<std::string> plots;
-    if (n_restored < static_cast<int>(n))
-      plots.push_back(fig.data("solves.dat", fresh.str()) + " using 1:2 with impulses lw 2 lc rgb '#1f5fbf' title 'solved'");
+    plots.push_back(fig.data("solves.dat", fresh.str()) +
+                    " using 1:2 with impulses lw 2 lc rgb '#1f5fbf' title 'solved'");
     if (n_restored > 0)
       plots.push_back(fig.data("restored.dat", kept.str()) +
                       " using 1:2 with impulses lw 2 lc rgb '#bbbbbb' title 'restored'");

@@ -131,13 +131,15 @@ TEST(Report, ReleaseStrainAgainstTime) {
   const std::string md = read(s.dir + "/report.md");
   EXPECT_NE(md.find("| residual strain at release | 0.15 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| mean sliding | 0.17 mm of yarn |"), std::string::npos) << md;
-  // The solves table counts the run's own iterations and time, not the restored ones'.
-  EXPECT_NE(md.find("| solves | 7 (4 static, 3 time steps) |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| Newton iterations | 41 (max 40 in one solve, solve 1, before the sample at x = 0) |"),
+  // The solves table counts the run's own solves, not the restored ones
+  // (whose 40 iterations, 6 halvings and 0.5 s an earlier run spent).
+  EXPECT_NE(md.find("| solves | 5 (2 static, 3 time steps) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| Newton iterations | 41 (max 25 in one solve, solve 6, before the sample at x = 0.02667) |"),
             std::string::npos) << md;
-  EXPECT_NE(md.find("| line-search halvings | 17 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| line-search halvings | 11 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| solves not converged (retried smaller) | 1 |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| restored from an earlier run, not solved | 2 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| solves restored from an earlier run (in no other row) | 2 |"), std::string::npos)
+      << md;
   EXPECT_NE(md.find("| solver wall time | 0.41 s |"), std::string::npos) << md;
   testing::keep(s.dir, "release");
 }
