@@ -102,7 +102,8 @@ enum class SyntheticProtocol { Tensile, RibTensile, Shear, Release };
 
 // A protocol result file: model groups, /curve, /kes, frames "start",
 // "extreme", "end"; /regimes for the rib, /release for a release run.
-inline void write_protocol(const std::string& path, SyntheticProtocol kind) {
+// `short_solves`: the release's /solves/wall_s one row short (a malformed file).
+inline void write_protocol(const std::string& path, SyntheticProtocol kind, bool short_solves = false) {
   const bool rib = kind == SyntheticProtocol::RibTensile;
   const Model model = small_model(4, rib ? 6 : 4, rib ? "rib1x1" : "garter");
   h5::File f = h5::File::create(path);
@@ -238,7 +239,9 @@ inline void write_protocol(const std::string& path, SyntheticProtocol kind) {
     f.write("/solves/newton_iterations", std::vector<std::int32_t>{40, 12, 3, 3, 3, 25, 7}, {m});
     f.write("/solves/line_search_steps", std::vector<std::int32_t>{5, 1, 0, 0, 0, 9, 2}, {m});
     f.write("/solves/residual", std::vector<double>{1e-7, 1e-7, 2e-7, 3e-7, 1e-7, 0.4, 5e-7}, {m}, "1");
-    f.write("/solves/wall_s", std::vector<double>{0.4, 0.1, 0.02, 0.02, 0.02, 0.3, 0.05}, {m}, "s");
+    std::vector<double> wall{0.4, 0.1, 0.02, 0.02, 0.02, 0.3, 0.05};
+    if (short_solves) wall.pop_back();
+    f.write("/solves/wall_s", wall, {wall.size()}, "s");
   }
   f.create_group("/frames");
   write_frame(f, 0, model.swatch.config, "start", 0);

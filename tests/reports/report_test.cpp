@@ -197,6 +197,21 @@ TEST(Report, NotAKnitcalFile) {
   EXPECT_EQ(listing(tmp.path), (std::vector<std::string>{"other.h5", "plain.h5"}));
 }
 
+// A /solves group whose datasets differ in length is refused, naming the
+// file, and leaves no output.
+TEST(Report, MalformedSolvesAreAnError) {
+  TempDir tmp;
+  testing::write_protocol(tmp / "r.h5", testing::SyntheticProtocol::Release, /*short_solves=*/true);
+  try {
+    write_report(tmp / "r.h5", tmp / "out", quick());
+    FAIL() << "a /solves group of unequal lengths accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("r.h5: the /solves datasets differ in length"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(tmp.path / "out"));
+}
+
 TEST(Report, FrameOutOfRange) {
   TempDir tmp;
   testing::write_protocol(tmp / "t.h5", testing::SyntheticProtocol::Tensile);
