@@ -181,7 +181,8 @@ struct ProtocolFrame {
 
 // One solve of a run, in the order taken: a static solve (the mount, a step
 // of its zero-force search, a load step or a retry of one, a pre-tension
-// correction, release's settle of the free specimen) or a time step (a
+// correction, release's settle of the free specimen and its solve right
+// after release) or a time step (a
 // dynamic load step, hold, recovery or swing; the mount's relaxation flow is
 // one record for all its steps). A time step that fails even after its
 // halvings stops the run and leaves no record.

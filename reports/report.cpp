@@ -717,9 +717,9 @@ void solves_section(Builder& b, const std::optional<CurveData>& curve) {
   const auto backtracks = rf.h5().read_ints("/solves/line_search_steps");
   const auto wall = rf.h5().read_doubles("/solves/wall_s");
   const size_t n = newton.size();
-  for (const auto* v : {&sample, &dynamic, &converged, &restored, &backtracks})
-    if (v->size() != n) throw InputError(rf.path() + ": the /solves datasets differ in length");
-  if (wall.size() != n) throw InputError(rf.path() + ": the /solves datasets differ in length");
+  bool same_length = wall.size() == n;
+  for (const auto* v : {&sample, &dynamic, &converged, &restored, &backtracks}) same_length &= v->size() == n;
+  if (!same_length) throw InputError(rf.path() + ": the /solves datasets differ in length");
   // Counts and times are of this run's own solves; restored ones were
   // solved by an earlier run.
   long long own = 0, halvings = 0;
